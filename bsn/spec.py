@@ -1,0 +1,293 @@
+"""The YAML spec language: pydantic models and `load_spec`.
+
+A spec names a robot, a set of tactics (groups of actuators) with parent edges,
+policy network settings and a `train:` block. This layer only checks shape and
+types; `bsn.resolve` checks the spec against the real robot model.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Any, Literal
+
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PositiveInt,
+    PrivateAttr,
+    StrictInt,
+    StrictStr,
+    ValidationError,
+    model_validator,
+)
+
+from bsn.errors import Problem, SpecError
+from bsn.yaml_source import SourceMap, load_yaml
+
+SCHEMA_URL_HINT = "bsn-spec.schema.json"
+
+Activation = Literal["relu", "tanh", "elu", "gelu", "silu"]
+
+# An actuator selector: an index (int), an inclusive index range "i..j", an exact
+# actuator/joint/tendon/site name, or a full-match regular expression.
+Selector = StrictInt | StrictStr
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", validate_default=True)
+
+
+class RobotSource(_Strict):
+    """Exactly one of `env`, `mjcf` or `urdf`. Paths are relative to the spec file."""
+
+    env: str | None = Field(None, description="Gymnasium environment id, e.g. Hopper-v5.")
+    kwargs: dict[str, Any] = Field(
+        default_factory=dict,
+        description="Keyword arguments for gymnasium.make (env only), e.g. xml_file. "
+        "A relative xml_file is taken relative to the spec file when it exists there.",
+    )
+    mjcf: str | None = Field(None, description="Path to a MuJoCo MJCF (XML) model.")
+    urdf: str | None = Field(None, description="Path to a URDF model.")
+
+    @model_validator(mode="after")
+    def _exactly_one(self) -> RobotSource:
+        given = [k for k in ("env", "mjcf", "urdf") if getattr(self, k) is not None]
+        if len(given) != 1:
+            raise ValueError(
+                "give exactly one of 'env', 'mjcf' or 'urdf'" + (f" (got {', '.join(given)})" if given else "")
+            )
+        if self.kwargs and self.env is None:
+            raise ValueError("'kwargs' only applies to 'env'")
+        return self
+
+
+class NetworkSettings(_Strict):
+    """Per-tactic overrides of the global policy network settings."""
+
+    hidden: list[PositiveInt] | None = Field(None, description="Hidden layer sizes of this tactic's MLP.")
+    activation: Activation | None = Field(None, description="Activation of this tactic's MLP.")
+
+
+class PolicySettings(_Strict):
+    """How every tactic's sub-policy network is built."""
+
+    hidden: list[PositiveInt] = Field([256, 256], description="Hidden layer sizes of each tactic's MLP.")
+    activation: Activation = Field("relu", description="Hidden-layer activation.")
+    trunk: Literal["separate", "shared"] = Field(
+        "separate",
+        description="'separate': one full MLP per tactic (the paper). 'shared': one observation "
+        "encoder (`hidden`) shared by all tactics, with small per-tactic heads (`head_hidden`).",
+    )
+    head_hidden: list[PositiveInt] = Field([64], description="Per-tactic head sizes when trunk is 'shared'.")
+    conditioning: Literal["parents", "ancestors"] = Field(
+        "parents",
+        description="Which actions a tactic sees besides the observation: its parents' (the paper) "
+        "or all its ancestors'.",
+    )
+    log_std_min: float = Field(-5.0, description="Lower clamp of each Gaussian's log standard deviation.")
+    log_std_max: float = Field(2.0, description="Upper clamp of each Gaussian's log standard deviation.")
+
+
+class Tactic(_Strict):
+    """One node of the strategy network: a sub-policy over some actuators."""
+
+    name: str = Field(pattern=r"^[A-Za-z_][A-Za-z0-9_]*$", description="Unique identifier.")
+    actuators: list[Selector] = Field(
+        description="Actuators this tactic drives: indices, 'i..j' inclusive ranges, exact names "
+        "(the actuator's own name or the joint/tendon/site it drives) or full-match regular "
+        "expressions. They must be listed in the model's order, which is the order of this "
+        "tactic's outputs."
+    )
+    parents: list[str] = Field(default_factory=list, description="Names of parent tactics; none = a root.")
+    network: NetworkSettings | None = None
+    description: str | None = None
+
+
+# Values each preset gives to train fields that the spec leaves out.
+TRAIN_PRESETS: dict[str, dict[str, Any]] = {
+    "sac": {},
+    # The authors' recipe (see docs): SAC-v1 value network, reward scale 2, fixed
+    # temperature 1 with mean aggregation, no random warm-up, updates from 256 samples,
+    # time-limit ends treated as terminal.
+    "paper": {
+        "value_network": True,
+        "reward_scale": 2.0,
+        "alpha": 1.0,
+        "entropy": "mean",
+        "random_steps": 0,
+        "learning_starts": 256,
+        "bootstrap_on_truncation": False,
+    },
+}
+
+
+class TrainConfig(_Strict):
+    """Trainer hyperparameters. Defaults are modern SAC; `preset: paper` gives the authors'."""
+
+    preset: Literal["sac", "paper"] = Field("sac", description="Default values to start from.")
+    total_steps: PositiveInt = Field(1_000_000, description="Environment steps to train for.")
+    random_steps: Annotated[int, Field(ge=0)] = Field(
+        5_000, description="Steps of uniformly random actions before the policy acts."
+    )
+    learning_starts: Annotated[int, Field(ge=1)] = Field(
+        5_000, description="Transitions collected before gradient updates begin."
+    )
+    batch_size: PositiveInt = 256
+    buffer_size: PositiveInt = Field(1_000_000, description="Replay buffer capacity (transitions).")
+    gamma: float = Field(0.99, gt=0, le=1, description="Discount factor.")
+    tau: float = Field(0.005, gt=0, le=1, description="Polyak averaging rate of the target networks.")
+    actor_lr: float = Field(3e-4, gt=0)
+    critic_lr: float = Field(3e-4, gt=0)
+    alpha_lr: float = Field(3e-4, gt=0)
+    utd_ratio: PositiveInt = Field(1, description="Gradient updates per environment step.")
+    entropy: Literal["sum", "mean"] = Field(
+        "sum",
+        description="How node log-probs form the entropy term: 'sum' is the exact joint "
+        "log pi; 'mean' divides by the number of tactics (the paper's alpha/m).",
+    )
+    temperature: Literal["shared", "per_node"] = Field(
+        "shared",
+        description="One temperature with target entropy -|A|, or one per tactic with -|A_i|.",
+    )
+    alpha: float | Literal["auto"] = Field("auto", description="'auto' tunes the temperature; a number fixes it.")
+    init_alpha: float = Field(1.0, gt=0, description="Initial temperature when alpha is 'auto'.")
+    target_entropy_scale: float = Field(1.0, description="Target entropy is -scale * action dimension.")
+    critic_hidden: list[PositiveInt] = Field([256, 256], description="Hidden sizes of each Q network.")
+    value_network: bool = Field(False, description="Use a V network and target V (SAC v1, the paper).")
+    reward_scale: float = Field(1.0, gt=0, description="Rewards are multiplied by this in the targets.")
+    bootstrap_on_truncation: bool = Field(
+        True, description="Bootstrap from the next state when an episode is cut by a time limit."
+    )
+    eval_every: PositiveInt = Field(5_000, description="Environment steps between evaluations.")
+    eval_episodes: PositiveInt = Field(10, description="Deterministic episodes per evaluation.")
+    checkpoint_every: PositiveInt = Field(25_000, description="Environment steps between checkpoints.")
+    save_buffer: bool = Field(True, description="Keep the replay buffer in checkpoints (exact resume).")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _apply_preset(cls, data: Any) -> Any:
+        if isinstance(data, dict):
+            preset = data.get("preset", "sac")
+            if preset in TRAIN_PRESETS:
+                data = {**TRAIN_PRESETS[preset], **data}
+        return data
+
+    @model_validator(mode="after")
+    def _check(self) -> TrainConfig:
+        if self.learning_starts < self.batch_size and self.learning_starts > 0:
+            raise ValueError("learning_starts must be at least batch_size")
+        return self
+
+
+class Spec(_Strict):
+    """A whole BSN spec file."""
+
+    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", description="Spec identifier (used for run names).")
+    description: str | None = None
+    robot: RobotSource
+    policy: PolicySettings = Field(default_factory=PolicySettings)
+    tactics: list[Tactic] = Field(min_length=1)
+    train: TrainConfig = Field(default_factory=TrainConfig)
+
+    _source: SourceMap | None = PrivateAttr(None)
+    _path: Path | None = PrivateAttr(None)
+
+    @property
+    def source(self) -> SourceMap:
+        """Positions of the spec's values (an empty map for specs built in Python)."""
+        return self._source or SourceMap(str(self._path or "<spec>"))
+
+    @property
+    def base_dir(self) -> Path:
+        """Folder that relative paths in the spec are taken from."""
+        return self._path.parent if self._path else Path.cwd()
+
+    def resolve_path(self, relative: str) -> Path:
+        path = Path(relative).expanduser()
+        return path if path.is_absolute() else self.base_dir / path
+
+    def env_kwargs(self) -> dict[str, Any]:
+        """gymnasium.make kwargs, with a relative `xml_file` found next to the spec taken from there."""
+        kwargs = dict(self.robot.kwargs)
+        xml = kwargs.get("xml_file")
+        if isinstance(xml, str) and self.resolve_path(xml).is_file():
+            kwargs["xml_file"] = str(self.resolve_path(xml).resolve())
+        return kwargs
+
+
+def _problems_from_validation(exc: ValidationError, source: SourceMap) -> list[Problem]:
+    problems = []
+    for err in exc.errors(include_url=False):
+        loc = tuple(err["loc"])
+        kind = err["type"]
+        message = err["msg"]
+        if kind == "extra_forbidden":
+            parent = loc[:-1]
+            message = f"unknown key {loc[-1]!r}"
+            allowed = _allowed_keys(parent)
+            if allowed:
+                message += f"; allowed here: {', '.join(allowed)}"
+            problems.append(source.problem(loc, message, key=True))
+            continue
+        if kind == "missing":
+            problems.append(source.problem(loc[:-1], f"missing required key {loc[-1]!r}"))
+            continue
+        # Unions (int | str) add the member type name to the location; drop it.
+        loc = tuple(p for p in loc if not (isinstance(p, str) and p in {"int", "str", "float"}))
+        if "input" in err and kind not in {"value_error"}:
+            message += f" (got {err['input']!r})"
+        message = message.removeprefix("Value error, ")
+        problems.append(source.problem(loc, message))
+    return problems
+
+
+def _allowed_keys(parent: tuple) -> list[str]:
+    """Field names allowed at a path, for 'unknown key' messages."""
+    model: type[BaseModel] = Spec
+    for part in parent:
+        if isinstance(part, int):
+            continue
+        field = model.model_fields.get(part)
+        if field is None:
+            return []
+        annotation = field.annotation
+        inner = getattr(annotation, "__args__", None) or (annotation,)
+        candidates = [a for a in inner if isinstance(a, type) and issubclass(a, BaseModel)]
+        if not candidates and inner:
+            for a in inner:
+                for b in getattr(a, "__args__", ()) or ():
+                    if isinstance(b, type) and issubclass(b, BaseModel):
+                        candidates.append(b)
+        if not candidates:
+            return []
+        model = candidates[0]
+    return list(model.model_fields)
+
+
+def spec_from_data(data: Any, source: SourceMap, path: Path | None = None) -> Spec:
+    """Validate already-loaded data; raise SpecError with positioned problems."""
+    if not isinstance(data, dict):
+        raise SpecError([source.problem((), "a spec must be a YAML mapping (key: value pairs)")])
+    try:
+        spec = Spec.model_validate(data)
+    except ValidationError as exc:
+        raise SpecError(_problems_from_validation(exc, source)) from None
+    spec._source = source
+    spec._path = path
+    return spec
+
+
+def load_spec(path: str | Path) -> Spec:
+    """Read and schema-check a spec file. Raises SpecError listing every problem."""
+    path = Path(path)
+    data, source = load_yaml(path)
+    return spec_from_data(data, source, path.resolve())
+
+
+def json_schema() -> dict:
+    """JSON Schema of the spec language, for editors (yaml-language-server)."""
+    schema = Spec.model_json_schema()
+    schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
+    schema["title"] = "bsn spec"
+    return schema

@@ -1,0 +1,105 @@
+"""`bsn` commands. Each one parses options, calls the library, and turns known errors
+into a clear message and a non-zero exit code."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+
+import bsn
+from bsn.errors import SpecError
+
+app = typer.Typer(
+    help="Bayesian Strategy Networks: declarative structured policies for robots.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+)
+out = Console(highlight=False)
+err = Console(stderr=True, highlight=False)
+
+
+def _fail(message: str) -> typer.Exit:
+    err.print(f"[red]error:[/red] {message}", markup=True, soft_wrap=True)
+    return typer.Exit(1)
+
+
+def _print_problems(exc: SpecError) -> None:
+    for problem in exc.problems:
+        err.print(str(problem), markup=False, soft_wrap=True)
+
+
+@app.command()
+def validate(
+    specs: Annotated[list[Path], typer.Argument(help="Spec files to check.")],
+) -> None:
+    """Check specs against their real robot models; report every problem as FILE:LINE:COL."""
+    failed = 0
+    for path in specs:
+        try:
+            graph = bsn.resolve(bsn.load_spec(path))
+        except SpecError as exc:
+            _print_problems(exc)
+            failed += 1
+            continue
+        out.print(f"[green]ok[/green] {path}: {graph.summary()}", soft_wrap=True)
+    if failed:
+        err.print(f"{failed} of {len(specs)} spec(s) have problems")
+        raise typer.Exit(1)
+
+
+@app.command()
+def draw(
+    spec: Annotated[Path, typer.Argument(help="Spec file.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Output file: .svg, .png, .pdf or .dot.")],
+    robot: Annotated[bool, typer.Option("--robot", help="Draw the robot's kinematic tree beside the network.")] = False,
+) -> None:
+    """Draw the strategy network (and optionally the robot) with Graphviz."""
+    from bsn.draw import draw as draw_graph
+
+    try:
+        graph = bsn.resolve(bsn.load_spec(spec))
+        written = draw_graph(graph, output, robot=robot)
+    except SpecError as exc:
+        _print_problems(exc)
+        raise typer.Exit(1) from None
+    except (ValueError, RuntimeError, OSError) as exc:
+        raise _fail(str(exc)) from None
+    out.print(f"wrote {written}")
+
+
+@app.command()
+def schema(
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="Write to a file instead of stdout.")] = None,
+) -> None:
+    """Print the JSON Schema of the spec language (for editors)."""
+    text = json.dumps(bsn.spec.json_schema(), indent=2) + "\n"
+    if output is None:
+        typer.echo(text, nl=False)
+    else:
+        output.write_text(text)
+
+
+@app.command()
+def demo(
+    out_dir: Annotated[Path, typer.Option("-o", "--out-dir", help="Where to write the results.")] = Path("out"),
+    specs_dir: Annotated[Path | None, typer.Option(help="Folder of specs (default: the checkout's specs/).")] = None,
+) -> None:
+    """The default job: validate the shipped specs and draw the paper's three BSNs."""
+    from bsn.quickstart import SPECS_DIR, run_demo
+
+    try:
+        run_demo(out_dir, log=out.print, specs_dir=specs_dir or SPECS_DIR)
+    except SpecError as exc:
+        _print_problems(exc)
+        raise typer.Exit(1) from None
+    except (RuntimeError, OSError) as exc:
+        raise _fail(str(exc)) from None
+
+
+if __name__ == "__main__":  # pragma: no cover
+    app()

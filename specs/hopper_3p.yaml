@@ -1,0 +1,8 @@
+# yaml-language-server: $schema=bsn-spec.schema.json
+# The paper's Hopper BSN: a chain hip -> knee -> ankle, one actuator per tactic.
+name: hopper_3p
+robot: {env: Hopper-v5}
+tactics:
+  - {name: hip, actuators: [thigh_joint]}
+  - {name: knee, actuators: [leg_joint], parents: [hip]}
+  - {name: ankle, actuators: [foot_joint], parents: [knee]}

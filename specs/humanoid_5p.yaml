@@ -1,0 +1,10 @@
+# yaml-language-server: $schema=bsn-spec.schema.json
+# The paper's Humanoid 5P BSN: the abdomen is the parent of the four limbs.
+name: humanoid_5p
+robot: {env: Humanoid-v5}
+tactics:
+  - {name: abdomen, actuators: ["abdomen_.*"]}
+  - {name: right_leg, actuators: ["right_hip_.*", right_knee], parents: [abdomen]}
+  - {name: left_leg, actuators: ["left_hip_.*", left_knee], parents: [abdomen]}
+  - {name: right_arm, actuators: ["right_shoulder.*", right_elbow], parents: [abdomen]}
+  - {name: left_arm, actuators: ["left_shoulder.*", left_elbow], parents: [abdomen]}
