@@ -161,6 +161,7 @@ class TrainConfig(_Strict):
     )
     eval_every: PositiveInt = Field(5_000, description="Environment steps between evaluations.")
     eval_episodes: PositiveInt = Field(10, description="Deterministic episodes per evaluation.")
+    log_every: PositiveInt = Field(1_000, description="Environment steps between rows of metrics.csv.")
     checkpoint_every: PositiveInt = Field(25_000, description="Environment steps between checkpoints.")
     save_buffer: bool = Field(True, description="Keep the replay buffer in checkpoints (exact resume).")
 

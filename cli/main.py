@@ -85,6 +85,66 @@ def schema(
 
 
 @app.command()
+def train(
+    spec: Annotated[Path | None, typer.Argument(help="Spec file (omit with --resume).")] = None,
+    steps: Annotated[
+        int | None, typer.Option(help="Environment steps (default: the spec's train.total_steps).")
+    ] = None,
+    seed: Annotated[int, typer.Option(help="Seed for networks, env, replay sampling and evaluation.")] = 0,
+    run_dir: Annotated[Path | None, typer.Option(help="Run directory (default: runs/NAME/seedS-TIME).")] = None,
+    threads: Annotated[int | None, typer.Option(help="torch threads (default: torch's choice).")] = None,
+    eval_every: Annotated[int | None, typer.Option(help="Environment steps between evaluations.")] = None,
+    eval_episodes: Annotated[int | None, typer.Option(help="Deterministic episodes per evaluation.")] = None,
+    checkpoint_every: Annotated[int | None, typer.Option(help="Environment steps between checkpoints.")] = None,
+    set_: Annotated[list[str] | None, typer.Option("--set", help="Override a train field: train.KEY=VALUE.")] = None,
+    resume: Annotated[Path | None, typer.Option(help="Continue the run in this directory.")] = None,
+    progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
+) -> None:
+    """Train a spec with BSAC (or continue a run with --resume)."""
+    from bsn.checkpoint import CheckpointError
+    from bsn.envs import EnvError
+    from bsn.errors import RobotModelError
+    from bsn.trainer import TrainingError
+    from bsn.trainer import resume as resume_run
+    from bsn.trainer import train as train_run
+
+    try:
+        if resume is not None:
+            if spec is not None or set_:
+                raise _fail("--resume continues a run with its recorded spec; do not pass a spec or --set")
+            result = resume_run(resume, steps=steps, progress=progress, log=out.print)
+        elif spec is None:
+            raise _fail("give a spec file, or --resume RUN_DIR")
+        else:
+            result = train_run(
+                spec,
+                steps=steps,
+                seed=seed,
+                run_dir=run_dir,
+                threads=threads,
+                eval_every=eval_every,
+                eval_episodes=eval_episodes,
+                checkpoint_every=checkpoint_every,
+                overrides=set_ or None,
+                progress=progress,
+                log=out.print,
+            )
+    except SpecError as exc:
+        _print_problems(exc)
+        raise typer.Exit(1) from None
+    except (TrainingError, CheckpointError, EnvError, RobotModelError, OSError) as exc:
+        raise _fail(str(exc)) from None
+    last = result.final_return
+    summary = f"{result.status} at step {result.step}" + (
+        f", last evaluation return {last:.1f}" if last is not None else ""
+    )
+    out.print(f"{summary}\nrun directory: {result.run_dir}")
+    if result.status == "interrupted":
+        out.print(f"continue with: bsn train --resume {result.run_dir}")
+        raise typer.Exit(130)
+
+
+@app.command()
 def demo(
     out_dir: Annotated[Path, typer.Option("-o", "--out-dir", help="Where to write the results.")] = Path("out"),
     specs_dir: Annotated[Path | None, typer.Option(help="Folder of specs (default: the checkout's specs/).")] = None,

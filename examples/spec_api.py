@@ -1,6 +1,6 @@
 """Use bsn from Python: load a spec, resolve it against its robot, print its levels, draw it.
 
-    python examples/spec_api.py specs/walker2d_5p.yaml
+python examples/spec_api.py specs/walker2d_5p.yaml
 """
 
 import sys

@@ -1,0 +1,217 @@
+"""FactorizedActor: the joint BSN policy pi(a|s) = prod_i pi_i(a_i | s, a_pa(i)).
+
+Each tactic outputs a tanh-squashed diagonal Gaussian over its own actuators.
+Tactics of one topological level run as one EnsembleMLP, so a forward pass costs
+`graph.depth` sequential steps, not `len(graph)`. Children condition on their
+parents' squashed actions in [-1, 1] (bound-independent), sampled with the
+reparameterisation trick so the actor loss reaches parents through children.
+
+Action spaces: the actor works in the normalised space u in [-1, 1]; `to_env`
+maps to env units a = centre + half_range * u. `log_prob` is the density of the
+env-unit action: Gaussian log-density - log(1 - tanh^2) - log(half_range).
+A one-tactic graph is exactly SAC's actor.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+import torch
+from torch import nn
+
+from bsn.graph import StrategyGraph
+from bsn.networks import ACTIVATIONS, EnsembleMLP
+
+LOG_2 = math.log(2.0)
+HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
+
+
+class ActorOutput(NamedTuple):
+    action: torch.Tensor  # [B, A] normalised to [-1, 1], env action order
+    log_prob: torch.Tensor  # [B] joint log-density of the env-unit action
+    node_log_prob: torch.Tensor  # [m, B] one row per tactic, in graph.order
+
+
+@dataclass
+class _Group:
+    """Tactics of one level that share layer sizes: evaluated by one EnsembleMLP."""
+
+    names: list[str]
+    rows: torch.Tensor  # row of each tactic in node_log_prob (its index in graph.order)
+    cond_index: torch.Tensor  # [G, c_max] indices into the action vector; pad -> the zero column
+    out_index: torch.Tensor  # [n_valid] flat positions in [G * out_max] that are real outputs
+    act_index: torch.Tensor  # [n_valid] action-vector index of each real output
+    mask: torch.Tensor  # [G, 1, out_max] 1 for real outputs
+    log_half_range: torch.Tensor  # [G, 1, out_max] log of each output's half range (0 on pads)
+    out_max: int
+    block_index: int  # which of FactorizedActor.blocks evaluates this group
+
+
+def squashed_log_prob(pre_tanh: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
+    """Per-dimension log-density of tanh(pre_tanh), with pre_tanh ~ N(mean, std).
+
+    log N(x) - log(1 - tanh(x)^2), the Jacobian written as 2(log 2 - x - softplus(-2x)) for stability.
+    """
+    z = (pre_tanh - mean) * torch.exp(-log_std)
+    gaussian = -0.5 * z * z - log_std - HALF_LOG_2PI
+    log_det = 2.0 * (LOG_2 - pre_tanh - nn.functional.softplus(-2.0 * pre_tanh))
+    return gaussian - log_det
+
+
+class FactorizedActor(nn.Module):
+    def __init__(
+        self,
+        graph: StrategyGraph,
+        obs_dim: int,
+        *,
+        trunk: str = "separate",
+        hidden: tuple[int, ...] = (256, 256),
+        head_hidden: tuple[int, ...] = (64,),
+        activation: str = "relu",
+        log_std_min: float = -5.0,
+        log_std_max: float = 2.0,
+    ):
+        super().__init__()
+        low, high = graph.action_low, graph.action_high
+        if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(high > low)):
+            raise ValueError("every actuator needs finite bounds with high > low to squash actions into them")
+        self.graph = graph
+        self.obs_dim, self.action_dim = obs_dim, graph.action_dim
+        self.log_std_min, self.log_std_max = log_std_min, log_std_max
+        self.register_buffer("centre", torch.as_tensor((high + low) / 2, dtype=torch.float32))
+        self.register_buffer("half_range", torch.as_tensor((high - low) / 2, dtype=torch.float32))
+        self.trunk = trunk
+        if trunk == "shared":
+            # One observation encoder whose last hidden layer is the features every head reads.
+            self.encoder = EnsembleMLP(1, obs_dim, 0, tuple(hidden[:-1]), hidden[-1], activation)
+            self._encoder_act = ACTIVATIONS[activation]
+            context_dim = hidden[-1]
+        else:
+            self.encoder = None
+            context_dim = obs_dim
+        self.context_dim = context_dim
+        order_row = {name: i for i, name in enumerate(graph.order)}
+        self._groups: list[list[_Group]] = []
+        self.blocks = nn.ModuleList()
+        for level in graph.levels:
+            by_shape: dict[tuple, list[str]] = {}
+            for name in level:
+                node = graph.node(name)
+                layers = tuple(head_hidden) if trunk == "shared" else node.hidden
+                act = activation if trunk == "shared" else node.activation
+                by_shape.setdefault((layers, act), []).append(name)
+            level_groups = []
+            for (layers, act), names in by_shape.items():
+                level_groups.append(self._make_group(names, order_row, context_dim, layers, act))
+            self._groups.append(level_groups)
+
+    def _make_group(self, names, order_row, context_dim, layers, act) -> _Group:
+        graph = self.graph
+        nodes = [graph.node(n) for n in names]
+        conds = [[i for p in graph.conditioning_inputs(n) for i in graph.node(p).action_indices] for n in names]
+        c_max = max(len(c) for c in conds)
+        out_max = max(node.action_dim for node in nodes)
+        pad = self.action_dim  # index of the zero column appended to the action vector
+        cond_index = torch.full((len(names), c_max), pad, dtype=torch.long)
+        mask = torch.zeros(len(names), 1, out_max)
+        log_half = torch.zeros(len(names), 1, out_max)
+        out_index, act_index = [], []
+        half = self.half_range
+        for g, (node, cond) in enumerate(zip(nodes, conds, strict=True)):
+            cond_index[g, : len(cond)] = torch.as_tensor(cond, dtype=torch.long)
+            for j, a in enumerate(node.action_indices):
+                mask[g, 0, j] = 1.0
+                log_half[g, 0, j] = torch.log(half[a])
+                out_index.append(g * out_max + j)
+                act_index.append(a)
+        block = EnsembleMLP(
+            len(names), context_dim, c_max, layers, 2 * out_max, act, fan_in=[context_dim + len(c) for c in conds]
+        )
+        self.blocks.append(block)
+        return _Group(
+            names,
+            torch.as_tensor([order_row[n] for n in names]),
+            cond_index,
+            torch.as_tensor(out_index),
+            torch.as_tensor(act_index),
+            mask,
+            log_half,
+            out_max,
+            len(self.blocks) - 1,
+        )
+
+    # -- core ------------------------------------------------------------------
+    def _context(self, obs: torch.Tensor) -> torch.Tensor:
+        if self.encoder is None:
+            return obs
+        return self._encoder_act(self.encoder(obs)[0])
+
+    def _dist_params(self, block: EnsembleMLP, group: _Group, context, actions):
+        """Mean and log-std [G, B, out_max] of one group given the actions so far [B, A]."""
+        member = None
+        if block.member_in:
+            padded = torch.cat([actions, actions.new_zeros(actions.shape[0], 1)], dim=1)
+            member = padded[:, group.cond_index].transpose(0, 1)  # [G, B, c_max]
+        out = block(context, member)
+        mean, raw = out[..., : group.out_max], out[..., group.out_max :]
+        log_std = self.log_std_min + 0.5 * (self.log_std_max - self.log_std_min) * (torch.tanh(raw) + 1)
+        return mean, log_std
+
+    def _run(self, obs: torch.Tensor, deterministic: bool, with_log_prob: bool):
+        batch = obs.shape[0]
+        context = self._context(obs)
+        actions = obs.new_zeros(batch, self.action_dim)
+        node_lp = obs.new_zeros(len(self.graph), batch) if with_log_prob else None
+        for level_groups in self._groups:
+            updates = []
+            for group in level_groups:
+                block = self.blocks[group.block_index]
+                mean, log_std = self._dist_params(block, group, context, actions)
+                if deterministic:
+                    pre = mean
+                else:
+                    pre = mean + torch.exp(log_std) * torch.randn_like(mean)
+                squashed = torch.tanh(pre)
+                values = squashed.transpose(0, 1).reshape(batch, -1)[:, group.out_index]
+                updates.append((group, values, pre, mean, log_std))
+            # A level's tactics only read earlier levels, so write all of its actions at once.
+            for group, values, pre, mean, log_std in updates:
+                actions = actions.index_copy(1, group.act_index, values)
+                if with_log_prob:
+                    per_dim = (squashed_log_prob(pre, mean, log_std) - group.log_half_range) * group.mask
+                    node_lp = node_lp.index_copy(0, group.rows, per_dim.sum(-1))
+        return actions, node_lp
+
+    def forward(self, obs: torch.Tensor) -> ActorOutput:
+        """A reparameterised sample, with joint and per-tactic log-probs."""
+        actions, node_lp = self._run(obs, deterministic=False, with_log_prob=True)
+        return ActorOutput(actions, node_lp.sum(0), node_lp)
+
+    @torch.no_grad()
+    def act(self, obs: torch.Tensor, deterministic: bool = True) -> torch.Tensor:
+        """Normalised actions [B, A] for acting: the means (deterministic) or a sample."""
+        return self._run(obs, deterministic=deterministic, with_log_prob=False)[0]
+
+    def to_env(self, normalised: torch.Tensor) -> torch.Tensor:
+        return self.centre + self.half_range * normalised
+
+    @property
+    def node_action_dims(self) -> list[int]:
+        return [self.graph.node(n).action_dim for n in self.graph.order]
+
+
+def build_actor(graph: StrategyGraph, obs_dim: int, policy) -> FactorizedActor:
+    """The actor a spec's `policy:` block describes."""
+    return FactorizedActor(
+        graph,
+        obs_dim,
+        trunk=policy.trunk,
+        hidden=tuple(policy.hidden),
+        head_hidden=tuple(policy.head_hidden),
+        activation=policy.activation,
+        log_std_min=policy.log_std_min,
+        log_std_max=policy.log_std_max,
+    )

@@ -1,0 +1,142 @@
+"""BSACAgent: the networks, temperatures and optimisers of one run, and its update step.
+
+The update reads like SAC (CleanRL's sac_continuous_action): targets without
+grad, twin-critic regression, actor loss through the reparameterised joint sample,
+temperature loss, Polyak averaging. A one-tactic graph makes it exactly SAC.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import torch
+from torch import nn
+
+from bsn import losses
+from bsn.actor import FactorizedActor, build_actor
+from bsn.buffer import Batch
+from bsn.critics import QEnsemble, ValueNet
+from bsn.graph import StrategyGraph
+from bsn.spec import PolicySettings, TrainConfig
+
+
+def _adam(params, lr: float) -> torch.optim.Adam:
+    params = list(params)
+    try:  # the fused CPU kernel saves a measurable share of the update
+        return torch.optim.Adam(params, lr=lr, fused=True)
+    except (RuntimeError, TypeError):  # pragma: no cover - older torch builds
+        return torch.optim.Adam(params, lr=lr)
+
+
+class BSACAgent(nn.Module):
+    def __init__(self, graph: StrategyGraph, obs_dim: int, policy: PolicySettings, cfg: TrainConfig):
+        super().__init__()
+        self.cfg = cfg
+        self.actor: FactorizedActor = build_actor(graph, obs_dim, policy)
+        self.critic = QEnsemble(obs_dim, graph.action_dim, tuple(cfg.critic_hidden))
+        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        if cfg.value_network:
+            self.value = ValueNet(obs_dim, tuple(cfg.critic_hidden))
+            self.value_target = copy.deepcopy(self.value).requires_grad_(False)
+        else:
+            self.value = self.value_target = None
+        dims = torch.tensor(self.actor.node_action_dims, dtype=torch.float32)
+        per_node = cfg.temperature == "per_node"
+        self.register_buffer("target_entropy", -cfg.target_entropy_scale * (dims if per_node else dims.sum().view(1)))
+        n_alpha = len(dims) if per_node else 1
+        init = cfg.init_alpha if cfg.alpha == "auto" else float(cfg.alpha)
+        self.log_alpha = nn.Parameter(torch.full((n_alpha,), float(init)).log(), requires_grad=cfg.alpha == "auto")
+        self.actor_opt = _adam(self.actor.parameters(), cfg.actor_lr)
+        critic_params = list(self.critic.parameters()) + (list(self.value.parameters()) if self.value else [])
+        self.critic_opt = _adam(critic_params, cfg.critic_lr)
+        self.alpha_opt = _adam([self.log_alpha], cfg.alpha_lr) if cfg.alpha == "auto" else None
+
+    @property
+    def alpha(self) -> torch.Tensor:
+        return self.log_alpha.detach().exp()
+
+    def update(self, batch: Batch, want_metrics: bool = False) -> tuple[torch.Tensor, dict[str, float]]:
+        """One gradient step on critics, actor and temperature. Returns (sum of losses, metrics)."""
+        cfg, alpha = self.cfg, self.alpha
+        # Critics (and V for the paper preset).
+        if self.value is None:
+            target = losses.q_target(
+                batch, self.actor, self.critic_target, alpha, cfg.gamma, cfg.reward_scale, cfg.entropy
+            )
+        else:
+            target = losses.v_target_q_target(batch, self.value_target, cfg.gamma, cfg.reward_scale)
+        q_loss, q = losses.critic_loss(self.critic, batch, target)
+        total_critic = q_loss
+        if self.value is not None:
+            v_loss = losses.value_loss(self.value, self.critic, self.actor, batch.obs, alpha, cfg.entropy)
+            total_critic = q_loss + v_loss
+        self.critic_opt.zero_grad(set_to_none=True)
+        total_critic.backward()
+        self.critic_opt.step()
+
+        # Actor: gradients flow from every tactic's log-prob and from Q into parents via children.
+        self.critic.requires_grad_(False)
+        pi = self.actor(batch.obs)
+        q_pi = self.critic(batch.obs, pi.action).min(0).values
+        a_loss = losses.actor_loss(pi, q_pi, alpha, cfg.entropy)
+        self.actor_opt.zero_grad(set_to_none=True)
+        a_loss.backward()
+        self.actor_opt.step()
+        self.critic.requires_grad_(True)
+
+        # Temperature.
+        t_loss = torch.zeros(())
+        if self.alpha_opt is not None:
+            t_loss = losses.temperature_loss(self.log_alpha, pi.node_log_prob, self.target_entropy)
+            self.alpha_opt.zero_grad(set_to_none=True)
+            t_loss.backward()
+            self.alpha_opt.step()
+
+        # Polyak averaging of the target networks.
+        with torch.no_grad():
+            if self.value is None:
+                torch._foreach_lerp_(list(self.critic_target.parameters()), list(self.critic.parameters()), cfg.tau)
+            else:
+                torch._foreach_lerp_(list(self.value_target.parameters()), list(self.value.parameters()), cfg.tau)
+
+        check = (total_critic + a_loss + t_loss).detach()
+        if not want_metrics:
+            return check, {}
+        metrics = {
+            "losses/critic": q_loss.item(),
+            "losses/actor": a_loss.item(),
+            "losses/temperature": t_loss.item(),
+            "charts/q_mean": q.mean().item(),
+            "charts/log_prob": pi.log_prob.mean().item(),
+            "charts/alpha": self.alpha.mean().item(),
+        }
+        if self.value is not None:
+            metrics["losses/value"] = v_loss.item()
+        node_lp = pi.node_log_prob.detach().mean(1)
+        alphas = self.alpha.expand(node_lp.shape[0])
+        for i, name in enumerate(self.actor.graph.order):
+            metrics[f"tactic/{name}/log_prob"] = node_lp[i].item()
+            metrics[f"tactic/{name}/entropy"] = -node_lp[i].item()
+            metrics[f"tactic/{name}/alpha"] = alphas[i].item()
+        return check, metrics
+
+    # -- checkpoints -------------------------------------------------------------
+    def training_state(self) -> dict:
+        state = {
+            "modules": self.state_dict(),
+            "actor_opt": self.actor_opt.state_dict(),
+            "critic_opt": self.critic_opt.state_dict(),
+        }
+        if self.alpha_opt is not None:
+            state["alpha_opt"] = self.alpha_opt.state_dict()
+        return state
+
+    def load_training_state(self, state: dict) -> None:
+        self.load_state_dict(state["modules"])
+        self.actor_opt.load_state_dict(state["actor_opt"])
+        self.critic_opt.load_state_dict(state["critic_opt"])
+        if self.alpha_opt is not None:
+            self.alpha_opt.load_state_dict(state["alpha_opt"])
+
+    def parameters_finite(self) -> bool:
+        return all(bool(torch.isfinite(p).all()) for p in self.parameters())

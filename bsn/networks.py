@@ -1,0 +1,80 @@
+"""Batched MLPs: several independent networks evaluated as one set of matmuls.
+
+`EnsembleMLP` holds `n` MLPs with the same layer sizes as stacked weights. Its
+first layer takes a *shared* input (the same for every member: the observation,
+or observation and action for critics) plus an optional *per-member* input (a
+tactic's parents' actions, zero-padded to the widest member), so the shared part
+is one [B, in] x [in, n*h] matmul and the rest are baddbmm calls. Twin critics are
+n=2; the tactics of one topological level are n=len(level).
+"""
+
+from __future__ import annotations
+
+import math
+
+import torch
+from torch import nn
+
+ACTIVATIONS = {
+    "relu": nn.functional.relu,
+    "tanh": torch.tanh,
+    "elu": nn.functional.elu,
+    "gelu": nn.functional.gelu,
+    "silu": nn.functional.silu,
+}
+
+
+class EnsembleMLP(nn.Module):
+    """n MLPs: y[k] = MLP_k([shared, member[k]]). Output shape [n, B, out]."""
+
+    def __init__(
+        self,
+        n: int,
+        shared_in: int,
+        member_in: int,
+        hidden: tuple[int, ...],
+        out: int,
+        activation: str = "relu",
+        fan_in: list[int] | None = None,
+    ):
+        super().__init__()
+        self.n, self.shared_in, self.member_in, self.out = n, shared_in, member_in, out
+        self.act = ACTIVATIONS[activation]
+        h0 = hidden[0] if hidden else out  # no hidden layers: a single (batched) linear map
+        self.w_shared = nn.Parameter(torch.empty(shared_in, n * h0))
+        self.w_member = nn.Parameter(torch.empty(n, member_in, h0)) if member_in else None
+        self.b_in = nn.Parameter(torch.empty(n, 1, h0))
+        self.weights = nn.ParameterList()
+        self.biases = nn.ParameterList()
+        sizes = [h0, *hidden[1:], out] if hidden else [out]
+        for a, b in zip(sizes[:-1], sizes[1:], strict=True):
+            self.weights.append(nn.Parameter(torch.empty(n, a, b)))
+            self.biases.append(nn.Parameter(torch.empty(n, 1, b)))
+        self.reset_parameters(fan_in)
+
+    @torch.no_grad()
+    def reset_parameters(self, fan_in: list[int] | None = None) -> None:
+        """nn.Linear's default init, per member, with each member's true (unpadded) fan-in."""
+        h0 = self.b_in.shape[-1]
+        for k in range(self.n):
+            fin = fan_in[k] if fan_in else self.shared_in + self.member_in
+            bound = 1.0 / math.sqrt(fin)
+            self.w_shared[:, k * h0 : (k + 1) * h0].uniform_(-bound, bound)
+            if self.w_member is not None:
+                self.w_member[k].uniform_(-bound, bound)
+            self.b_in[k].uniform_(-bound, bound)
+            for w, b in zip(self.weights, self.biases, strict=True):
+                bound = 1.0 / math.sqrt(w.shape[1])
+                w[k].uniform_(-bound, bound)
+                b[k].uniform_(-bound, bound)
+
+    def forward(self, shared: torch.Tensor, member: torch.Tensor | None = None) -> torch.Tensor:
+        """shared: [B, shared_in]; member: [n, B, member_in] or None."""
+        batch = shared.shape[0]
+        # [B, n*h] -> [n, B, h]; contiguous so the batched matmuls and their backward take fast paths.
+        h = (shared @ self.w_shared).view(batch, self.n, -1).transpose(0, 1).contiguous() + self.b_in
+        if self.w_member is not None and member is not None:
+            h = h + torch.bmm(member, self.w_member)
+        for w, b in zip(self.weights, self.biases, strict=True):
+            h = torch.baddbmm(b, self.act(h), w)
+        return h

@@ -1,0 +1,425 @@
+"""The BSAC training loop: spec -> graph -> agent -> run directory.
+
+`train(spec, steps=..., seed=...)` and `resume(run_dir)` are the library entry
+points; `bsn train` only calls them. One environment, explicit resets
+(terminated and truncated handled separately), evaluation every `eval_every`
+environment steps on a separately seeded env, atomic checkpoints that resume exactly.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from datetime import datetime
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+import yaml
+
+from bsn import checkpoint, envs
+from bsn.agent import BSACAgent
+from bsn.buffer import ReplayBuffer
+from bsn.evaluation import evaluate
+from bsn.resolve import resolve
+from bsn.run_dir import CONFIG, EVALUATIONS, METRICS, CsvLog, package_versions, read_json, write_json
+from bsn.spec import Spec, TrainConfig, load_spec
+
+EVAL_SEED_OFFSET = 1_000_000  # evaluation episodes never share seeds with training
+
+
+class TrainingError(Exception):
+    """A run cannot start or continue (bad config, diverged, damaged checkpoint)."""
+
+
+@dataclass
+class TrainResult:
+    run_dir: Path
+    step: int
+    status: str  # "finished" or "interrupted"
+    evaluations: list[dict] = field(default_factory=list)  # {"step", "mean", "std", "returns"}
+
+    @property
+    def final_return(self) -> float | None:
+        return self.evaluations[-1]["mean"] if self.evaluations else None
+
+
+def apply_overrides(spec: Spec, overrides: dict[str, Any] | list[str] | None) -> Spec:
+    """Return a copy of `spec` with train fields replaced; list items are 'train.KEY=VALUE' strings."""
+    if not overrides:
+        return spec
+    if isinstance(overrides, list):
+        parsed = {}
+        for item in overrides:
+            key, sep, value = item.partition("=")
+            if not sep or not key.startswith("train.") or len(key) <= 6:
+                raise TrainingError(f"--set {item!r}: expected train.KEY=VALUE")
+            parsed[key[6:]] = yaml.safe_load(value) if value else value
+        overrides = parsed
+    unknown = sorted(set(overrides) - set(TrainConfig.model_fields))
+    if unknown:
+        raise TrainingError(
+            f"unknown train field(s) {', '.join(unknown)}; fields: {', '.join(TrainConfig.model_fields)}"
+        )
+    from pydantic import ValidationError
+
+    try:
+        train = TrainConfig.model_validate({**spec.train.model_dump(exclude_unset=True), **overrides})
+    except ValidationError as exc:
+        msgs = "; ".join(f"train.{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors(include_url=False))
+        raise TrainingError(msgs) from None
+    new = spec.model_copy(update={"train": train})
+    new._source, new._path = spec._source, spec._path
+    return new
+
+
+class Trainer:
+    def __init__(
+        self,
+        spec: Spec,
+        run_dir: Path,
+        seed: int,
+        total_steps: int,
+        threads: int | None,
+        progress: bool,
+        spec_text: str | None = None,
+    ):
+        self.spec, self.cfg = spec, spec.train
+        self.run_dir, self.seed, self.total_steps = Path(run_dir), seed, total_steps
+        self.progress = progress
+        if threads:
+            torch.set_num_threads(threads)
+        self.graph = resolve(spec)
+        self.env = envs.make_training_env(spec)
+        self.eval_env = envs.make_training_env(spec)
+        obs_dim = self.env.observation_space.shape[0]
+        if self.graph.action_dim != self.env.action_space.shape[0]:
+            raise TrainingError("the spec's actuators do not match the env's action space")
+        torch.manual_seed(seed)
+        self.agent = BSACAgent(self.graph, obs_dim, spec.policy, self.cfg)
+        self.buffer = ReplayBuffer(min(self.cfg.buffer_size, total_steps), obs_dim, self.graph.action_dim, seed=seed)
+        self.rng = np.random.default_rng(seed)  # random warm-up actions
+        self.step = self.episodes = self.updates = 0
+        self.wall_time = 0.0
+        self.obs, _ = self.env.reset(seed=seed)
+        self.episode_return, self.episode_length = 0.0, 0
+        self.recent_returns: list[float] = []
+        self.evaluations: list[dict] = []
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        self.ckpt_dir = self.run_dir / "checkpoints"
+        if spec_text is not None:
+            (self.run_dir / "spec.yaml").write_text(spec_text)
+        self.metrics = CsvLog(self.run_dir / METRICS)
+        self.eval_log = CsvLog(self.run_dir / EVALUATIONS)
+        self._tb = None
+
+    # -- the loop ----------------------------------------------------------------
+    def run(self, log: Callable[[str], None] = print) -> TrainResult:
+        status = "finished"
+        started = time.perf_counter() - self.wall_time
+        bar = _Progress(self.total_steps, self.step, enabled=self.progress)
+        try:
+            with bar:
+                while self.step < self.total_steps:
+                    self._env_step()
+                    metrics = self._learn()
+                    step = self.step
+                    self.wall_time = time.perf_counter() - started
+                    if step % self.cfg.log_every == 0 or step == self.total_steps:
+                        self._log(metrics)
+                    if step % self.cfg.eval_every == 0 or step == self.total_steps:
+                        self._evaluate()
+                    if step % self.cfg.checkpoint_every == 0 and step < self.total_steps:
+                        self.save_checkpoint()
+                    bar.update(step, self.evaluations[-1]["mean"] if self.evaluations else None)
+        except KeyboardInterrupt:
+            status = "interrupted"
+            log(f"interrupted at step {self.step}; saving a checkpoint")
+        self.save_checkpoint()
+        self._finish()
+        return TrainResult(self.run_dir, self.step, status, list(self.evaluations))
+
+    def _env_step(self) -> None:
+        cfg = self.cfg
+        if self.step < cfg.random_steps:
+            action = self.rng.uniform(-1.0, 1.0, self.graph.action_dim).astype(np.float32)
+        else:
+            obs = torch.as_tensor(self.obs, dtype=torch.float32).unsqueeze(0)
+            action = self.agent.actor.act(obs, deterministic=False)[0].numpy()
+        env_action = self.agent.actor.to_env(torch.as_tensor(action)).numpy()
+        next_obs, reward, terminated, truncated, _ = self.env.step(env_action)
+        # Bootstrap through time-limit truncation (the state is not terminal) unless the preset says otherwise.
+        done = terminated or (truncated and not cfg.bootstrap_on_truncation)
+        self.buffer.add(self.obs, action, reward, next_obs, done)
+        self.step += 1
+        self.episode_return += float(reward)
+        self.episode_length += 1
+        if terminated or truncated:
+            self.recent_returns.append(self.episode_return)
+            self.episodes += 1
+            self.episode_return, self.episode_length = 0.0, 0
+            next_obs, _ = self.env.reset()
+        self.obs = next_obs
+
+    def _learn(self) -> dict[str, float]:
+        cfg = self.cfg
+        if self.step < cfg.learning_starts or len(self.buffer) < cfg.batch_size:
+            return {}
+        metrics: dict[str, float] = {}
+        for k in range(cfg.utd_ratio):
+            want = (self.step % cfg.log_every == 0 or self.step == self.total_steps) and k == cfg.utd_ratio - 1
+            check, metrics = self.agent.update(self.buffer.sample(cfg.batch_size), want_metrics=want)
+            self.updates += 1
+            if not torch.isfinite(check):
+                raise TrainingError(
+                    f"a loss became NaN or Inf at step {self.step} (update {self.updates}); training stopped. "
+                    f"The last good checkpoint in {self.ckpt_dir} is intact; try a lower learning rate."
+                )
+        return metrics
+
+    def _log(self, metrics: dict[str, float]) -> None:
+        if metrics and not self.agent.parameters_finite():
+            raise TrainingError(f"a network parameter became NaN or Inf at step {self.step}; training stopped")
+        row = {
+            "step": self.step,
+            "episodes": self.episodes,
+            "updates": self.updates,
+            "charts/episode_return": float(np.mean(self.recent_returns)) if self.recent_returns else math.nan,
+            **metrics,
+            "time/wall_s": round(self.wall_time, 3),
+            "time/steps_per_s": round(self.step / max(self.wall_time, 1e-9), 2),
+        }
+        self.recent_returns = []
+        self.metrics.write({k: row.get(k, "") for k in self._metric_fields()})
+        tb = self._writer()
+        for k, v in row.items():
+            if k not in ("step",) and isinstance(v, (int, float)) and not (isinstance(v, float) and math.isnan(v)):
+                tb.add_scalar(k, v, self.step)
+
+    def _metric_fields(self) -> list[str]:
+        if self.metrics.fields:
+            return self.metrics.fields
+        names = ["losses/critic", "losses/actor", "losses/temperature"] + (
+            ["losses/value"] if self.cfg.value_network else []
+        )
+        names += ["charts/q_mean", "charts/log_prob", "charts/alpha"]
+        for node in self.graph.order:
+            names += [f"tactic/{node}/log_prob", f"tactic/{node}/entropy", f"tactic/{node}/alpha"]
+        return ["step", "episodes", "updates", "charts/episode_return", *names, "time/wall_s", "time/steps_per_s"]
+
+    def _evaluate(self) -> None:
+        actor = self.agent.actor
+
+        def policy(obs: np.ndarray) -> np.ndarray:
+            o = torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0)
+            return actor.to_env(actor.act(o, deterministic=True))[0].numpy()
+
+        returns = evaluate(policy, self.eval_env, self.cfg.eval_episodes, self.seed + EVAL_SEED_OFFSET)
+        record = {"step": self.step, "mean": float(np.mean(returns)), "std": float(np.std(returns)), "returns": returns}
+        self.evaluations.append(record)
+        self.eval_log.write(
+            {
+                "step": self.step,
+                "mean_return": record["mean"],
+                "std_return": record["std"],
+                "returns": " ".join(f"{r:.3f}" for r in returns),
+            }
+        )
+        self._writer().add_scalar("eval/mean_return", record["mean"], self.step)
+
+    def _writer(self):
+        if self._tb is None:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self._tb = SummaryWriter(str(self.run_dir / "tb"), purge_step=self.step or None)
+        return self._tb
+
+    def _finish(self) -> None:
+        if self._tb is not None:
+            self._tb.close()
+        self.env.close()
+        self.eval_env.close()
+        if self.evaluations:
+            from bsn.plots import plot_learning_curve
+
+            plot_learning_curve(self.run_dir / EVALUATIONS, self.run_dir / "curve.png", title=self.spec.name)
+
+    # -- checkpoints ---------------------------------------------------------------
+    def save_checkpoint(self) -> Path:
+        state = {
+            "format": 1,
+            "step": self.step,
+            "episodes": self.episodes,
+            "updates": self.updates,
+            "wall_time": self.wall_time,
+            "agent": self.agent.training_state(),
+            "buffer": self.buffer.state_dict(with_data=self.cfg.save_buffer),
+            "torch_rng": torch.get_rng_state(),
+            "np_rng": self.rng.bit_generator.state,
+            "env": envs.snapshot(self.env),
+            "obs": torch.as_tensor(self.obs),
+            "episode": [self.episode_return, self.episode_length],
+            "recent_returns": list(self.recent_returns),
+            "evaluations": [dict(e) for e in self.evaluations],
+        }
+        path = checkpoint.save_atomic(state, checkpoint.path_for(self.ckpt_dir, self.step))
+        checkpoint.prune(self.ckpt_dir)
+        return path
+
+    def load_checkpoint(self, state: dict) -> None:
+        self.agent.load_training_state(state["agent"])
+        self.buffer.load_state_dict(state["buffer"])
+        torch.set_rng_state(state["torch_rng"])
+        self.rng.bit_generator.state = state["np_rng"]
+        self.step, self.episodes, self.updates = int(state["step"]), int(state["episodes"]), int(state["updates"])
+        self.wall_time = float(state["wall_time"])
+        exact = envs.restore(self.env, state["env"])
+        if exact:
+            self.obs = state["obs"].numpy()
+            self.episode_return, self.episode_length = float(state["episode"][0]), int(state["episode"][1])
+        else:  # no simulator state to restore: start a fresh episode
+            self.obs, _ = self.env.reset()
+            self.episode_return, self.episode_length = 0.0, 0
+        self.recent_returns = list(state["recent_returns"])
+        self.evaluations = [dict(e) for e in state["evaluations"]]
+        self.metrics.truncate_after(self.step)
+        self.eval_log.truncate_after(self.step)
+
+
+def _default_run_dir(spec: Spec, seed: int) -> Path:
+    return Path("runs") / spec.name / f"seed{seed}-{datetime.now().strftime('%Y%m%d-%H%M%S')}"
+
+
+def train(
+    spec: Spec | str | Path,
+    *,
+    steps: int | None = None,
+    seed: int = 0,
+    run_dir: str | Path | None = None,
+    threads: int | None = None,
+    eval_every: int | None = None,
+    eval_episodes: int | None = None,
+    checkpoint_every: int | None = None,
+    overrides: dict[str, Any] | list[str] | None = None,
+    progress: bool = True,
+    log: Callable[[str], None] = print,
+) -> TrainResult:
+    """Train a spec with BSAC and return the run. `spec` may be a Spec or a path to one."""
+    spec_text = None
+    if not isinstance(spec, Spec):
+        spec_text = Path(spec).read_text()
+        spec = load_spec(spec)
+    elif spec._path is not None and spec._path.is_file():
+        spec_text = spec._path.read_text()
+    extra = {
+        k: v
+        for k, v in (
+            ("eval_every", eval_every),
+            ("eval_episodes", eval_episodes),
+            ("checkpoint_every", checkpoint_every),
+        )
+        if v is not None
+    }
+    if steps is not None:
+        extra["total_steps"] = steps
+    if isinstance(overrides, list):
+        spec = apply_overrides(spec, overrides)
+        overrides = None
+    spec = apply_overrides(spec, {**(overrides or {}), **extra})
+    run_dir = Path(run_dir) if run_dir is not None else _default_run_dir(spec, seed)
+    if (run_dir / CONFIG).exists():
+        raise TrainingError(
+            f"{run_dir} already holds a run; continue it with --resume {run_dir} or pick another --run-dir"
+        )
+    trainer = Trainer(spec, run_dir, seed, spec.train.total_steps, threads, progress, spec_text)
+    write_json(
+        run_dir / CONFIG,
+        {
+            "spec": spec.model_dump(mode="json"),
+            "spec_dir": str(spec.base_dir),
+            "seed": seed,
+            "total_steps": spec.train.total_steps,
+            "threads": threads or torch.get_num_threads(),
+        },
+    )
+    write_json(run_dir / "versions.json", package_versions())
+    log(f"training {spec.name} (seed {seed}) for {spec.train.total_steps} steps -> {run_dir}")
+    return trainer.run(log)
+
+
+def resume(
+    run_dir: str | Path, *, steps: int | None = None, progress: bool = True, log: Callable[[str], None] = print
+) -> TrainResult:
+    """Continue a run from its newest checkpoint, exactly where it stopped."""
+    run_dir = Path(run_dir)
+    if not (run_dir / CONFIG).is_file():
+        raise TrainingError(f"{run_dir}: not a run directory (no {CONFIG})")
+    config = read_json(run_dir / CONFIG)
+    found = checkpoint.checkpoints(run_dir / "checkpoints")
+    if not found:
+        raise TrainingError(f"{run_dir}: no checkpoint to resume from")
+    try:
+        state = checkpoint.load(found[-1])
+    except checkpoint.CheckpointError as exc:
+        older = (
+            f"; the previous checkpoint {found[-2].name} is intact: delete the damaged one to resume from it"
+            if len(found) > 1
+            else ""
+        )
+        raise TrainingError(f"{exc}{older}") from None
+    spec = Spec.model_validate(config["spec"])
+    spec._path = Path(config["spec_dir"]) / "spec.yaml"
+    total = int(config["total_steps"])
+    if steps is not None and steps != total:
+        total = steps
+        spec = apply_overrides(spec, {"total_steps": steps})
+        config["total_steps"] = steps
+        config["spec"] = spec.model_dump(mode="json")
+        write_json(run_dir / CONFIG, config)
+    trainer = Trainer(spec, run_dir, int(config["seed"]), total, config.get("threads"), progress)
+    trainer.load_checkpoint(state)
+    log(f"resuming {spec.name} at step {trainer.step} of {total} -> {run_dir}")
+    return trainer.run(log)
+
+
+class _Progress:
+    """A rich progress bar with steps/s, the last evaluation return and the ETA."""
+
+    def __init__(self, total: int, start: int, enabled: bool):
+        self.enabled = enabled
+        if not enabled:
+            return
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+
+        self.bar = Progress(
+            TextColumn("[bold]train"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[rate]} steps/s"),
+            TextColumn("eval {task.fields[ret]}"),
+            TextColumn("ETA"),
+            TimeRemainingColumn(),
+            refresh_per_second=2,
+        )
+        self.task = self.bar.add_task("train", total=total, completed=start, rate="-", ret="-")
+        self.start, self.t0 = start, time.perf_counter()
+
+    def __enter__(self):
+        if self.enabled:
+            self.bar.__enter__()
+        return self
+
+    def __exit__(self, *exc):
+        if self.enabled:
+            self.bar.__exit__(*exc)
+
+    def update(self, step: int, last_return: float | None) -> None:
+        if not self.enabled or step % 100:
+            return
+        rate = (step - self.start) / max(time.perf_counter() - self.t0, 1e-9)
+        self.bar.update(
+            self.task, completed=step, rate=f"{rate:.0f}", ret="-" if last_return is None else f"{last_return:.0f}"
+        )

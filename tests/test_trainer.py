@@ -1,0 +1,158 @@
+"""Training runs at toy scale: determinism, exact resume, damaged checkpoints, divergence, overrides."""
+
+import json
+
+import pytest
+import torch
+
+from bsn import checkpoint
+from bsn.run_dir import read_csv
+from bsn.trainer import Trainer, TrainingError, resume, train
+
+TINY = """
+name: tiny_hopper
+robot: {env: Hopper-v5}
+policy: {hidden: [32, 32]}
+tactics:
+  - {name: hip, actuators: [thigh_joint]}
+  - {name: knee, actuators: [leg_joint], parents: [hip]}
+  - {name: ankle, actuators: [foot_joint], parents: [knee]}
+train:
+  random_steps: 100
+  learning_starts: 100
+  batch_size: 32
+  critic_hidden: [32, 32]
+  eval_every: 100
+  eval_episodes: 2
+  log_every: 50
+  checkpoint_every: 150
+"""
+
+
+def rows_without_time(path):
+    return [{k: v for k, v in r.items() if not k.startswith("time/")} for r in read_csv(path)]
+
+
+def run_tiny(write_spec, tmp_path, name, steps=300, seed=0, **kw):
+    return train(
+        write_spec(TINY, "tiny.yaml"),
+        steps=steps,
+        seed=seed,
+        run_dir=tmp_path / name,
+        threads=1,
+        progress=False,
+        log=lambda *_: None,
+        **kw,
+    )
+
+
+def test_run_directory_contents(write_spec, tmp_path):
+    result = run_tiny(write_spec, tmp_path, "a", overrides=["train.gamma=0.98"])
+    d = result.run_dir
+    for name in ("spec.yaml", "config.json", "versions.json", "metrics.csv", "evaluations.csv", "curve.png"):
+        assert (d / name).is_file(), name
+    assert list((d / "tb").iterdir()), "TensorBoard events missing"
+    config = json.loads((d / "config.json").read_text())
+    assert config["spec"]["train"]["gamma"] == 0.98 and config["seed"] == 0  # --set values are recorded
+    header = read_csv(d / "metrics.csv")[0].keys()
+    for node in ("hip", "knee", "ankle"):
+        assert {f"tactic/{node}/entropy", f"tactic/{node}/log_prob", f"tactic/{node}/alpha"} <= header
+    evals = read_csv(d / "evaluations.csv")
+    assert [int(r["step"]) for r in evals] == [100, 200, 300] and len(evals[0]["returns"].split()) == 2
+    assert result.step == 300 and result.status == "finished"
+
+
+def test_same_seed_gives_identical_metrics(write_spec, tmp_path):
+    a = run_tiny(write_spec, tmp_path, "a")
+    b = run_tiny(write_spec, tmp_path, "b")
+    c = run_tiny(write_spec, tmp_path, "c", seed=1)
+    assert rows_without_time(a.run_dir / "metrics.csv") == rows_without_time(b.run_dir / "metrics.csv")
+    assert read_csv(a.run_dir / "evaluations.csv") == read_csv(b.run_dir / "evaluations.csv")
+    assert rows_without_time(a.run_dir / "metrics.csv") != rows_without_time(c.run_dir / "metrics.csv")
+
+
+def test_interrupted_and_resumed_equals_straight_through(write_spec, tmp_path, monkeypatch):
+    straight = run_tiny(write_spec, tmp_path, "straight")
+    original = Trainer._env_step
+
+    def interrupt_at_220(self):
+        if self.step == 220:  # mid-episode, between checkpoints: Ctrl-C
+            raise KeyboardInterrupt
+        original(self)
+
+    monkeypatch.setattr(Trainer, "_env_step", interrupt_at_220)
+    stopped = run_tiny(write_spec, tmp_path, "resumed")
+    assert stopped.status == "interrupted" and stopped.step == 220
+    monkeypatch.setattr(Trainer, "_env_step", original)
+    resumed = resume(tmp_path / "resumed", progress=False, log=lambda *_: None)
+    assert resumed.step == 300
+    assert rows_without_time(straight.run_dir / "metrics.csv") == rows_without_time(resumed.run_dir / "metrics.csv")
+    assert read_csv(straight.run_dir / "evaluations.csv") == read_csv(resumed.run_dir / "evaluations.csv")
+
+
+def test_checkpoints_load_weights_only_and_corruption_is_reported(write_spec, tmp_path):
+    run = run_tiny(write_spec, tmp_path, "a")
+    found = checkpoint.checkpoints(run.run_dir / "checkpoints")
+    assert [p.name for p in found] == ["ckpt_0000000150.pt", "ckpt_0000000300.pt"]
+    state = torch.load(found[-1], weights_only=True)
+    assert state["step"] == 300 and state["buffer"]["obs"].shape[0] == 300
+    found[-1].write_bytes(found[-1].read_bytes()[:1000])  # truncated newest
+    with pytest.raises(TrainingError, match="truncated or corrupt.*ckpt_0000000150.pt is intact"):
+        resume(run.run_dir, steps=400, progress=False, log=lambda *_: None)
+    assert checkpoint.load(found[0])["step"] == 150  # the older one survives
+
+
+def test_nan_loss_stops_with_a_clear_message(write_spec, tmp_path, monkeypatch):
+    from bsn.agent import BSACAgent
+
+    real_update = BSACAgent.update
+    calls = {"n": 0}
+
+    def poisoned(self, batch, want_metrics=False):
+        loss, metrics = real_update(self, batch, want_metrics)
+        calls["n"] += 1
+        return (loss * float("nan") if calls["n"] > 180 else loss), metrics
+
+    monkeypatch.setattr(BSACAgent, "update", poisoned)
+    with pytest.raises(TrainingError, match="NaN or Inf at step 280"):
+        run_tiny(write_spec, tmp_path, "nan")
+    good = checkpoint.checkpoints(tmp_path / "nan" / "checkpoints")
+    assert [checkpoint.load(p)["step"] for p in good] == [150]
+
+
+def test_bad_override_is_refused(write_spec, tmp_path):
+    with pytest.raises(TrainingError, match="unknown train field"):
+        run_tiny(write_spec, tmp_path, "x", overrides=["train.gama=0.9"])
+
+
+def test_paper_preset_and_per_node_temperature_train(write_spec, tmp_path):
+    run = run_tiny(
+        write_spec, tmp_path, "paper", steps=150, overrides=["train.preset=paper", "train.learning_starts=100"]
+    )
+    rows = read_csv(run.run_dir / "metrics.csv")
+    assert "losses/value" in rows[0] and float(rows[-1]["charts/alpha"]) == 1.0  # fixed temperature
+    run = run_tiny(write_spec, tmp_path, "pernode", steps=150, overrides=["train.temperature=per_node"])
+    last = read_csv(run.run_dir / "metrics.csv")[-1]
+    assert last["tactic/hip/alpha"] != last["tactic/knee/alpha"]
+
+
+def test_learns_inverted_pendulum(tmp_path):
+    """Real learning: a random policy scores ~6; SAC balances the pole (1,000) within 10k steps.
+
+    Threshold: the best evaluation (5 deterministic episodes) up to 10k steps reaches 500.
+    Seed 0 here reached 1,000 at 8k steps; the run takes about 40 s on one thread.
+    """
+    from conftest import FIXTURES
+
+    result = train(
+        FIXTURES / "inverted_pendulum_1p.yaml",
+        steps=10_000,
+        seed=0,
+        run_dir=tmp_path / "ip",
+        threads=1,
+        progress=False,
+        log=lambda *_: None,
+    )
+    best = max(e["mean"] for e in result.evaluations)
+    assert result.evaluations[0]["mean"] < 100
+    assert best >= 500, [round(e["mean"]) for e in result.evaluations]
