@@ -73,6 +73,46 @@ def draw(
 
 
 @app.command()
+def suggest(
+    source: Annotated[str, typer.Argument(help="A Gymnasium env id, an MJCF (.xml) path or a URDF (.urdf) path.")],
+    output: Annotated[
+        Path | None, typer.Option("-o", "--output", help="Write the spec here instead of stdout.")
+    ] = None,
+    per: Annotated[str, typer.Option(help="Granularity: actuator, body or limb.")] = "body",
+    roots: Annotated[str, typer.Option(help="Root-level groups: attach (to the hub), merge or separate.")] = "attach",
+    nodes: Annotated[int | None, typer.Option(help="Merge groups along the tree until this many remain.")] = None,
+    structure: Annotated[str, typer.Option(help="tree (morphology), chain or star.")] = "tree",
+    name: Annotated[str | None, typer.Option(help="Spec name (default: from the robot).")] = None,
+) -> None:
+    """Suggest a spec from a robot's kinematic tree (see the README for the rules)."""
+    from bsn.errors import RobotModelError
+    from bsn.suggest import SuggestError
+    from bsn.suggest import suggest as suggest_spec
+
+    path = Path(source)
+    kind = {".xml": "mjcf", ".urdf": "urdf"}.get(path.suffix.lower())
+    if kind is None and path.exists():
+        raise _fail(f"{source}: unknown robot file type; use .xml (MJCF) or .urdf")
+    try:
+        text = suggest_spec(
+            **({kind: path} if kind else {"env": source}),
+            per=per,
+            roots=roots,
+            nodes=nodes,
+            structure=structure,
+            name=name,
+            relative_to=(output.resolve().parent if output else None),
+        )
+    except (RobotModelError, SuggestError) as exc:
+        raise _fail(str(exc)) from None
+    if output is None:
+        typer.echo(text, nl=False)
+    else:
+        output.write_text(text)
+        err.print(f"wrote {output}")
+
+
+@app.command()
 def schema(
     output: Annotated[Path | None, typer.Option("-o", "--output", help="Write to a file instead of stdout.")] = None,
 ) -> None:
@@ -148,16 +188,19 @@ def train(
 def demo(
     out_dir: Annotated[Path, typer.Option("-o", "--out-dir", help="Where to write the results.")] = Path("out"),
     specs_dir: Annotated[Path | None, typer.Option(help="Folder of specs (default: the checkout's specs/).")] = None,
+    train_steps: Annotated[int | None, typer.Option(help="hopper_3p training steps (0 skips training).")] = None,
+    progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
 ) -> None:
-    """The default job: validate the shipped specs and draw the paper's three BSNs."""
+    """The default job: validate the shipped specs, draw the paper's BSNs, train hopper_3p briefly."""
     from bsn.quickstart import SPECS_DIR, run_demo
+    from bsn.trainer import TrainingError
 
     try:
-        run_demo(out_dir, log=out.print, specs_dir=specs_dir or SPECS_DIR)
+        run_demo(out_dir, log=out.print, specs_dir=specs_dir or SPECS_DIR, train_steps=train_steps, progress=progress)
     except SpecError as exc:
         _print_problems(exc)
         raise typer.Exit(1) from None
-    except (RuntimeError, OSError) as exc:
+    except (RuntimeError, OSError, TrainingError) as exc:
         raise _fail(str(exc)) from None
 
 

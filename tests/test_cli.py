@@ -44,7 +44,46 @@ def test_draw_bad_format(tmp_path):
 
 
 def test_demo_draws_the_papers_three_networks(tmp_path):
-    result = runner.invoke(app, ["demo", "-o", str(tmp_path), "--specs-dir", str(SPECS)])
+    result = runner.invoke(app, ["demo", "-o", str(tmp_path), "--specs-dir", str(SPECS), "--train-steps", "0"])
     assert result.exit_code == 0, result.output
     expected = {"hopper_3p.png", "walker2d_5p.png", "humanoid_5p.png"} if shutil.which("dot") else set()
     assert {p.name for p in tmp_path.iterdir()} >= expected
+
+
+def test_train_smoke_and_resume_through_the_cli(tmp_path):
+    args = [
+        "train",
+        str(SPECS / "hopper_3p.yaml"),
+        "--steps",
+        "300",
+        "--run-dir",
+        str(tmp_path / "r"),
+        "--set",
+        "train.random_steps=100",
+        "--set",
+        "train.learning_starts=256",
+        "--eval-every",
+        "150",
+        "--eval-episodes",
+        "1",
+        "--threads",
+        "1",
+        "--no-progress",
+    ]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    assert "finished at step 300" in result.stdout and (tmp_path / "r" / "curve.png").is_file()
+    again = runner.invoke(app, args)
+    assert again.exit_code == 1 and "already holds a run" in again.stderr
+    more = runner.invoke(app, ["train", "--resume", str(tmp_path / "r"), "--steps", "350", "--no-progress"])
+    assert more.exit_code == 0 and "resuming hopper_3p at step 300" in more.stdout
+
+
+def test_train_rejects_an_mjcf_robot_clearly(write_spec):
+    from conftest import FIXTURES
+
+    spec = write_spec(
+        f"name: arm\nrobot: {{mjcf: {FIXTURES / 'arm_tendon.xml'}}}\ntactics:\n  - {{name: all, actuators: ['0..4']}}\n"
+    )
+    result = runner.invoke(app, ["train", str(spec), "--steps", "10", "--no-progress"])
+    assert result.exit_code == 1 and "training needs a Gymnasium environment" in result.stderr
