@@ -128,7 +128,7 @@ def _suggest(word: str, choices: list[str], what: str) -> str:
     return f"; {what} are: {', '.join(shown)}"
 
 
-def _select(selector: int | str, robot: RobotModel) -> tuple[list[int], str | None]:
+def select_actuators(selector: int | str, robot: RobotModel) -> tuple[list[int], str | None]:
     """Indices one selector picks (model order), or an error message."""
     n = robot.num_actuators
     if isinstance(selector, int):
@@ -176,7 +176,7 @@ def _resolve_actuators(spec: Spec, robot: RobotModel) -> tuple[list[list[int]], 
         written: list[int] = []
         for j, selector in enumerate(tactic.actuators):
             where = ("tactics", i, "actuators", j)
-            indices, error = _select(selector, robot)
+            indices, error = select_actuators(selector, robot)
             if error:
                 problems.append(src.problem(where, error))
                 continue

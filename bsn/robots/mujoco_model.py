@@ -108,13 +108,57 @@ def robot_from_mjmodel(model: mujoco.MjModel, source: str, bounds: tuple | None 
     return RobotModel(source=source, actuators=actuators, bodies=bodies)
 
 
-def load_mjcf(path: str | Path) -> RobotModel:
-    """Compile an MJCF file; parse errors come back as RobotModelError naming the file."""
+def _strip_file_assets(spec: mujoco.MjSpec) -> int:
+    """Replace file-backed geometry by placeholders and drop file-backed textures; return the count.
+
+    Structure (bodies, joints, actuators) does not depend on meshes, and robot packages
+    such as mujoco_playground ship their MJCFs without the mesh files. Geoms keep their
+    names (contact pairs and sensors refer to them) but become small spheres or planes.
+    """
+    removed = 0
+    for geom in spec.geoms:
+        if geom.type in (mujoco.mjtGeom.mjGEOM_MESH, mujoco.mjtGeom.mjGEOM_SDF):
+            geom.type, geom.meshname = mujoco.mjtGeom.mjGEOM_SPHERE, ""
+            geom.size = [0.01, 0, 0]
+            removed += 1
+        elif geom.type == mujoco.mjtGeom.mjGEOM_HFIELD:
+            geom.type, geom.hfieldname = mujoco.mjtGeom.mjGEOM_PLANE, ""
+            geom.size = [0, 0, 1]
+            removed += 1
+    for collection in (spec.meshes, spec.skins, spec.hfields):
+        for item in list(collection):
+            spec.delete(item)
+            removed += 1
+    dropped = set()
+    for texture in list(spec.textures):
+        if texture.file or any(texture.cubefiles):
+            dropped.add(texture.name)
+            spec.delete(texture)
+            removed += 1
+    for material in spec.materials:  # materials may not point at a deleted texture
+        material.textures = ["" if t in dropped else t for t in material.textures]
+    return removed
+
+
+def compile_mjcf(path: str | Path, strip_missing_assets: bool = True) -> mujoco.MjModel:
+    """Compile an MJCF. If an asset file is missing, retry with file assets stripped."""
     path = Path(path)
     if not path.is_file():
         raise RobotModelError(f"{path}: MJCF file not found")
     try:
-        model = mujoco.MjModel.from_xml_path(str(path))
+        return mujoco.MjModel.from_xml_path(str(path))
     except Exception as exc:  # mujoco raises ValueError with the XML error text
-        raise RobotModelError(f"{path}: cannot load MJCF: {str(exc).strip()}") from None
-    return robot_from_mjmodel(model, str(path))
+        first = str(exc).strip()
+    if strip_missing_assets and "Error opening file" in first:
+        try:
+            spec = mujoco.MjSpec.from_file(str(path))
+            _strip_file_assets(spec)
+            return spec.compile()
+        except Exception as exc:
+            raise RobotModelError(f"{path}: cannot load MJCF: {str(exc).strip()}") from None
+    raise RobotModelError(f"{path}: cannot load MJCF: {first}")
+
+
+def load_mjcf(path: str | Path) -> RobotModel:
+    """Compile an MJCF file; parse errors come back as RobotModelError naming the file."""
+    return robot_from_mjmodel(compile_mjcf(path), str(path))

@@ -11,7 +11,8 @@ from bsn.robots.model import Actuator, Body, RobotModel
 
 
 def load_urdf(path: str | Path) -> RobotModel:
-    """Actuators are the non-fixed, non-mimic joints, in file order.
+    """Actuators are the non-fixed, non-mimic joints, in file order; when the file has
+    `<transmission>` elements, only the joints they drive.
 
     Bounds are the joint's position limits where given (URDF states no actuator range);
     continuous joints and joints without limits are unbounded.
@@ -36,9 +37,11 @@ def load_urdf(path: str | Path) -> RobotModel:
     except Exception as exc:  # lxml and yourdfpy raise many kinds
         raise RobotModelError(f"{path}: cannot load URDF: {exc}") from None
     robot = urdf.robot
+    # yourdfpy does not read <transmission>; take the driven joints from the XML ourselves.
+    driven = {j.get("name") for t in root.iter("transmission") for j in t.findall("joint")}
     actuators = []
     for joint in robot.joints:
-        if joint.type == "fixed" or joint.mimic is not None:
+        if joint.type == "fixed" or joint.mimic is not None or (driven and joint.name not in driven):
             continue
         low, high = -np.inf, np.inf
         if joint.type != "continuous" and joint.limit is not None:
