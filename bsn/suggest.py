@@ -24,6 +24,7 @@ The method, deterministic and documented in the README:
 
 from __future__ import annotations
 
+import os
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -294,8 +295,13 @@ def suggest(
     structure: str = "tree",
     name: str | None = None,
     relative_to: Path | None = None,
+    wrap_env: str | None = None,
 ) -> str:
-    """Spec text for a robot given as a Gymnasium env id, an MJCF path or a URDF path."""
+    """Spec text for a robot given as a Gymnasium env id, an MJCF path or a URDF path.
+
+    Paths are written relative to `relative_to` (the output file's folder) when given.
+    `wrap_env` (e.g. "Ant-v5") writes `robot: {env: ..., kwargs: {xml_file: MJCF}}` so the
+    spec can be trained: the env supplies the reward, the MJCF the robot."""
     from bsn.robots import load_robot
 
     robot = load_robot(env=env, mjcf=mjcf, urdf=urdf)
@@ -305,20 +311,15 @@ def suggest(
     else:
         path = Path(mjcf or urdf).resolve()
         if relative_to is not None:
-            try:
-                path = Path(_relpath(path, relative_to))
-            except ValueError:
-                pass
+            path = Path(os.path.relpath(path, relative_to))
         robot_yaml, default_name = f"{{{'mjcf' if mjcf else 'urdf'}: {path}}}", Path(mjcf or urdf).stem
+        if wrap_env is not None:
+            if mjcf is None:
+                raise SuggestError("--env wraps an MJCF robot in a Gymnasium env; a URDF cannot be")
+            robot_yaml = f"{{env: {wrap_env}, kwargs: {{xml_file: {path}}}}}"
     options = f"per={per}, roots={roots}, structure={structure}" + (f", nodes={nodes}" if nodes else "")
     spec_name = name or re.sub(r"[^a-z0-9]+", "_", f"{default_name}_{len(groups)}p".lower()).strip("_")
     schema = SCHEMA_FILE if SCHEMA_FILE.is_file() else None
     if schema is not None and relative_to is not None:
-        schema = Path(_relpath(schema, relative_to))
+        schema = Path(os.path.relpath(schema, relative_to))
     return render_spec(robot, groups, spec_name, robot_yaml, options, str(schema) if schema else None)
-
-
-def _relpath(path: Path, start: Path) -> str:
-    import os
-
-    return os.path.relpath(path, start)

@@ -83,6 +83,9 @@ def suggest(
     nodes: Annotated[int | None, typer.Option(help="Merge groups along the tree until this many remain.")] = None,
     structure: Annotated[str, typer.Option(help="tree (morphology), chain or star.")] = "tree",
     name: Annotated[str | None, typer.Option(help="Spec name (default: from the robot).")] = None,
+    env: Annotated[
+        str | None, typer.Option(help="Wrap the MJCF in this Gymnasium env (xml_file) for training.")
+    ] = None,
 ) -> None:
     """Suggest a spec from a robot's kinematic tree (see the README for the rules)."""
     from bsn.errors import RobotModelError
@@ -102,6 +105,7 @@ def suggest(
             structure=structure,
             name=name,
             relative_to=(output.resolve().parent if output else None),
+            wrap_env=env,
         )
     except (RobotModelError, SuggestError) as exc:
         raise _fail(str(exc)) from None

@@ -144,3 +144,24 @@ def test_offline_robot_zoo(tmp_path):
         assert sorted(i for n in graph.nodes for i in n.action_indices) == list(range(graph.action_dim))
         checked += 1
     assert checked >= 15
+
+
+def test_new_robot_workflow_suggest_validate_train(tmp_path):
+    """A quadruped whose mesh file is missing, wrapped in Ant-v5: suggested, validated, trained briefly."""
+    import warnings
+
+    from bsn.trainer import train
+
+    spec_path = tmp_path / "quadruped.yaml"
+    text = suggest(mjcf=FIXTURES / "quadruped_meshes.xml", wrap_env="Ant-v5", relative_to=tmp_path)
+    assert "robot: {env: Ant-v5, kwargs: {xml_file: " in text
+    spec_path.write_text(
+        text + "train: {random_steps: 64, learning_starts: 64, batch_size: 32, eval_every: 100, "
+        "eval_episodes: 1}\npolicy: {hidden: [32, 32]}\n"
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the missing-mesh notice
+        graph = bsn.resolve(bsn.load_spec(spec_path))
+        assert graph.action_dim == 8 and list(graph.action_low[:2]) == pytest.approx([-0.8, -1.5])
+        result = train(spec_path, steps=120, run_dir=tmp_path / "run", threads=1, progress=False, log=lambda *_: None)
+    assert result.step == 120 and result.evaluations

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import difflib
+import warnings
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -26,10 +28,25 @@ def make_env(env_id: str, kwargs: dict[str, Any] | None = None, **extra):
         close = close_env_ids(env_id)
         hint = f"; did you mean {', '.join(close)}?" if close else ""
         raise RobotModelError(f"unknown Gymnasium env id {env_id!r}{hint}")
+    kwargs = dict(kwargs or {})
     try:
-        return gym.make(env_id, **(kwargs or {}), **extra)
+        return gym.make(env_id, **kwargs, **extra)
     except Exception as exc:  # envs raise anything: missing deps, bad kwargs, XML errors
-        raise RobotModelError(f"cannot create {env_id}: {type(exc).__name__}: {exc}") from None
+        error = exc
+    xml = kwargs.get("xml_file")
+    if isinstance(xml, str) and "Error opening file" in str(error) and Path(xml).is_file():
+        # A robot shipped without its meshes (mujoco_playground): structure and dynamics of the
+        # joints survive; meshes become small spheres. Say so, since contacts change.
+        from bsn.robots.mujoco_model import stripped_copy
+
+        try:
+            kwargs["xml_file"] = str(stripped_copy(xml))
+            env = gym.make(env_id, **kwargs, **extra)
+        except Exception as exc:
+            raise RobotModelError(f"cannot create {env_id} with {xml}: {type(exc).__name__}: {exc}") from None
+        warnings.warn(f"{xml}: asset files are missing; using a copy with mesh geoms replaced by spheres", stacklevel=2)
+        return env
+    raise RobotModelError(f"cannot create {env_id}: {type(error).__name__}: {error}") from None
 
 
 def robot_from_env(env) -> RobotModel:
@@ -59,6 +76,10 @@ def robot_from_env(env) -> RobotModel:
 def load_env_robot(env_id: str, kwargs: dict[str, Any] | None = None) -> RobotModel:
     env = make_env(env_id, kwargs)
     try:
-        return robot_from_env(env)
+        robot = robot_from_env(env)
+        xml = (kwargs or {}).get("xml_file")
+        if xml:
+            robot.source = f"{env_id} with {Path(str(xml)).name}"
+        return robot
     finally:
         env.close()

@@ -159,6 +159,26 @@ def compile_mjcf(path: str | Path, strip_missing_assets: bool = True) -> mujoco.
     raise RobotModelError(f"{path}: cannot load MJCF: {first}")
 
 
+def stripped_copy(path: str | Path) -> Path:
+    """An MJCF equivalent to `path` with file assets replaced (see _strip_file_assets), written once
+    to a cache file, for code that needs a file, such as Gymnasium's `xml_file`."""
+    import hashlib
+    import tempfile
+
+    path = Path(path).resolve()
+    key = hashlib.sha1(f"{path}:{path.stat().st_mtime_ns}".encode()).hexdigest()[:16]
+    out = Path(tempfile.gettempdir()) / "bsn-stripped" / f"{path.stem}-{key}.xml"
+    if not out.exists():
+        spec = mujoco.MjSpec.from_file(str(path))
+        _strip_file_assets(spec)
+        spec.compile()  # fail here, with MuJoCo's message, rather than inside the env
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = out.with_suffix(".tmp")
+        tmp.write_text(spec.to_xml())
+        tmp.replace(out)
+    return out
+
+
 def load_mjcf(path: str | Path) -> RobotModel:
     """Compile an MJCF file; parse errors come back as RobotModelError naming the file."""
     return robot_from_mjmodel(compile_mjcf(path), str(path))
