@@ -160,7 +160,9 @@ class FactorizedActor(nn.Module):
         log_std = self.log_std_min + 0.5 * (self.log_std_max - self.log_std_min) * (torch.tanh(raw) + 1)
         return mean, log_std
 
-    def _run(self, obs: torch.Tensor, deterministic: bool, with_log_prob: bool):
+    def _run(self, obs: torch.Tensor, deterministic: bool, with_log_prob: bool, noise: torch.Tensor | None = None):
+        """Tactics level by level. `noise` [B, A] (standard normal, env action order) replaces the
+        sampler's draws, so another implementation can be compared sample for sample."""
         batch = obs.shape[0]
         context = self._context(obs)
         actions = obs.new_zeros(batch, self.action_dim)
@@ -173,7 +175,13 @@ class FactorizedActor(nn.Module):
                 if deterministic:
                     pre = mean
                 else:
-                    pre = mean + torch.exp(log_std) * torch.randn_like(mean)
+                    if noise is None:
+                        eps = torch.randn_like(mean)
+                    else:  # scatter the given noise into this group's padded [G, B, out_max] layout
+                        flat = noise.new_zeros(batch, mean.shape[0] * group.out_max)
+                        flat = flat.index_copy(1, group.out_index, noise[:, group.act_index])
+                        eps = flat.view(batch, mean.shape[0], group.out_max).transpose(0, 1)
+                    pre = mean + torch.exp(log_std) * eps
                 squashed = torch.tanh(pre)
                 values = squashed.transpose(0, 1).reshape(batch, -1)[:, group.out_index]
                 updates.append((group, values, pre, mean, log_std))
@@ -185,9 +193,9 @@ class FactorizedActor(nn.Module):
                     node_lp = node_lp.index_copy(0, group.rows, per_dim.sum(-1))
         return actions, node_lp
 
-    def forward(self, obs: torch.Tensor) -> ActorOutput:
+    def forward(self, obs: torch.Tensor, noise: torch.Tensor | None = None) -> ActorOutput:
         """A reparameterised sample, with joint and per-tactic log-probs."""
-        actions, node_lp = self._run(obs, deterministic=False, with_log_prob=True)
+        actions, node_lp = self._run(obs, deterministic=False, with_log_prob=True, noise=noise)
         return ActorOutput(actions, node_lp.sum(0), node_lp)
 
     @torch.no_grad()
@@ -215,3 +223,14 @@ def build_actor(graph: StrategyGraph, obs_dim: int, policy) -> FactorizedActor:
         log_std_min=policy.log_std_min,
         log_std_max=policy.log_std_max,
     )
+
+
+class DeterministicPolicy(nn.Module):
+    """Inference only: observation in, the means' action in env units out (for eval and export)."""
+
+    def __init__(self, actor: FactorizedActor):
+        super().__init__()
+        self.actor = actor
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.actor.to_env(self.actor._run(obs, deterministic=True, with_log_prob=False)[0])

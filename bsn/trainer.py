@@ -24,8 +24,9 @@ from bsn import checkpoint, envs
 from bsn.agent import BSACAgent
 from bsn.buffer import ReplayBuffer
 from bsn.evaluation import evaluate
+from bsn.inference import RunError, spec_of_run
 from bsn.resolve import resolve
-from bsn.run_dir import CONFIG, EVALUATIONS, METRICS, CsvLog, package_versions, read_json, write_json
+from bsn.run_dir import CONFIG, EVALUATIONS, METRICS, CsvLog, package_versions, write_json
 from bsn.spec import Spec, TrainConfig, load_spec
 
 EVAL_SEED_OFFSET = 1_000_000  # evaluation episodes never share seeds with training
@@ -343,6 +344,7 @@ def train(
             "seed": seed,
             "total_steps": spec.train.total_steps,
             "threads": threads or torch.get_num_threads(),
+            "obs_dim": trainer.agent.actor.obs_dim,
         },
     )
     write_json(run_dir / "versions.json", package_versions())
@@ -355,9 +357,10 @@ def resume(
 ) -> TrainResult:
     """Continue a run from its newest checkpoint, exactly where it stopped."""
     run_dir = Path(run_dir)
-    if not (run_dir / CONFIG).is_file():
-        raise TrainingError(f"{run_dir}: not a run directory (no {CONFIG})")
-    config = read_json(run_dir / CONFIG)
+    try:
+        spec, config = spec_of_run(run_dir)
+    except RunError as exc:
+        raise TrainingError(str(exc)) from None
     found = checkpoint.checkpoints(run_dir / "checkpoints")
     if not found:
         raise TrainingError(f"{run_dir}: no checkpoint to resume from")
@@ -370,8 +373,6 @@ def resume(
             else ""
         )
         raise TrainingError(f"{exc}{older}") from None
-    spec = Spec.model_validate(config["spec"])
-    spec._path = Path(config["spec_dir"]) / "spec.yaml"
     total = int(config["total_steps"])
     if steps is not None and steps != total:
         total = steps

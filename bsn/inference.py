@@ -1,0 +1,76 @@
+"""Trained policies out of run directories, for evaluation, export and code generation."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+
+from bsn import checkpoint
+from bsn.actor import DeterministicPolicy, FactorizedActor, build_actor
+from bsn.graph import StrategyGraph
+from bsn.resolve import resolve
+from bsn.run_dir import CONFIG, read_json
+from bsn.spec import Spec
+
+
+class RunError(Exception):
+    pass
+
+
+def spec_of_run(run_dir: Path) -> tuple[Spec, dict]:
+    """The spec a run was trained with (all train values resolved), and its config.json."""
+    run_dir = Path(run_dir)
+    if not (run_dir / CONFIG).is_file():
+        raise RunError(f"{run_dir}: not a run directory (no {CONFIG})")
+    config = read_json(run_dir / CONFIG)
+    spec = Spec.model_validate(config["spec"])
+    spec._path = Path(config["spec_dir"]) / "spec.yaml"  # relative robot paths resolve as they did
+    return spec, config
+
+
+def newest_checkpoint(run_dir: Path) -> Path:
+    found = checkpoint.checkpoints(Path(run_dir) / "checkpoints")
+    if not found:
+        raise RunError(f"{run_dir}: no checkpoint")
+    return found[-1]
+
+
+def actor_weights(state: dict) -> dict[str, torch.Tensor]:
+    """The actor's state_dict inside a checkpoint (keys as FactorizedActor.state_dict())."""
+    modules = state["agent"]["modules"]
+    return {k.removeprefix("actor."): v for k, v in modules.items() if k.startswith("actor.")}
+
+
+@dataclass
+class LoadedPolicy:
+    spec: Spec
+    graph: StrategyGraph
+    actor: FactorizedActor
+    step: int
+    checkpoint: Path
+
+    @property
+    def deterministic(self) -> DeterministicPolicy:
+        return DeterministicPolicy(self.actor).eval()
+
+
+def load_policy(run_dir: Path, checkpoint_path: Path | None = None) -> LoadedPolicy:
+    """The actor of a run's newest (or a given) checkpoint, ready for inference."""
+    spec, config = spec_of_run(run_dir)
+    path = checkpoint_path or newest_checkpoint(run_dir)
+    try:
+        state = checkpoint.load(path)
+    except checkpoint.CheckpointError as exc:
+        raise RunError(str(exc)) from None
+    graph = resolve(spec)
+    weights = actor_weights(state)
+    obs_dim = config.get("obs_dim")
+    if obs_dim is None:  # runs written before obs_dim was recorded: read it off the first layer
+        first = weights.get("encoder.w_shared", weights["blocks.0.w_shared"])
+        obs_dim = first.shape[0]
+    actor = build_actor(graph, int(obs_dim), spec.policy)
+    actor.load_state_dict(weights)
+    actor.eval()
+    return LoadedPolicy(spec, graph, actor, int(state["step"]), Path(path))
