@@ -189,6 +189,104 @@ def train(
 
 
 @app.command()
+def codegen(
+    spec: Annotated[Path, typer.Argument(help="Spec file.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Where to write the actor module (.py).")],
+    obs_dim: Annotated[int | None, typer.Option(help="Observation size (default: read from the spec's env).")] = None,
+) -> None:
+    """Write a standalone PyTorch actor for a spec (imports torch only; loads bsn checkpoints)."""
+    from bsn.codegen import generate
+    from bsn.envs import EnvError, make_training_env
+    from bsn.errors import RobotModelError
+
+    try:
+        loaded = bsn.load_spec(spec)
+        graph = bsn.resolve(loaded)
+        if obs_dim is None:
+            env = make_training_env(loaded)
+            obs_dim = int(env.observation_space.shape[0])
+            env.close()
+        output.write_text(generate(loaded, graph, obs_dim))
+    except SpecError as exc:
+        _print_problems(exc)
+        raise typer.Exit(1) from None
+    except (EnvError, RobotModelError, OSError) as exc:
+        raise _fail(f"{exc} (pass --obs-dim for a robot without an env)") from None
+    out.print(f"wrote {output}")
+
+
+@app.command()
+def export(
+    run_dir: Annotated[Path, typer.Argument(help="A training run directory.")],
+    output: Annotated[Path, typer.Option("-o", "--output", help="Output file.")],
+    format: Annotated[str, typer.Option("--format", help="onnx or torchscript.")] = "onnx",
+) -> None:
+    """Export the deterministic policy of a run's newest checkpoint: observation in, env-unit action out."""
+    from bsn.export import export_policy
+    from bsn.inference import RunError, load_policy
+
+    try:
+        written = export_policy(load_policy(run_dir), format, output)
+    except SpecError as exc:
+        _print_problems(exc)
+        raise typer.Exit(1) from None
+    except (RunError, ValueError, OSError) as exc:
+        raise _fail(str(exc)) from None
+    out.print(f"wrote {written}")
+
+
+@app.command(name="eval")
+def evaluate_run(
+    run_dir: Annotated[Path, typer.Argument(help="A training run directory.")],
+    episodes: Annotated[int, typer.Option(help="Deterministic evaluation episodes.")] = 10,
+    seed: Annotated[int, typer.Option(help="Episode k is reset with seed SEED + k.")] = 0,
+    video: Annotated[Path | None, typer.Option(help="Also render one episode to this .mp4 or .gif.")] = None,
+    color_tactics: Annotated[bool, typer.Option(help="Colour each body by the tactic that drives it.")] = False,
+) -> None:
+    """Mean, std and every return of a run's deterministic policy over seeded episodes."""
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")  # headless offscreen rendering; must precede MuJoCo's GL import
+    import numpy as np
+    import torch
+
+    from bsn.envs import EnvError, make_training_env
+    from bsn.evaluation import evaluate
+    from bsn.inference import RunError, load_policy
+
+    try:
+        loaded = load_policy(run_dir)
+        env = make_training_env(loaded.spec)
+    except SpecError as exc:
+        _print_problems(exc)
+        raise typer.Exit(1) from None
+    except (RunError, EnvError, OSError) as exc:
+        raise _fail(str(exc)) from None
+    policy_net = loaded.deterministic
+
+    def policy(obs):
+        with torch.no_grad():
+            return policy_net(torch.as_tensor(obs, dtype=torch.float32)[None])[0].numpy()
+
+    returns = evaluate(policy, env, episodes, seed)
+    out.print(
+        f"{loaded.spec.name} at step {loaded.step}: mean {np.mean(returns):.1f}, std {np.std(returns):.1f} "
+        f"over {episodes} episodes (seeds {seed}..{seed + episodes - 1})"
+    )
+    out.print("returns: " + ", ".join(f"{r:.1f}" for r in returns))
+    if video is not None:
+        from bsn.video import RenderError, record_episode
+
+        try:
+            ret = record_episode(env, policy, seed, video, graph=loaded.graph if color_tactics else None)
+        except RenderError as exc:
+            env.close()
+            raise _fail(f"no video: {exc}") from None
+        out.print(f"wrote {video} (episode seed {seed}, return {ret:.1f})")
+    env.close()
+
+
+@app.command()
 def demo(
     out_dir: Annotated[Path, typer.Option("-o", "--out-dir", help="Where to write the results.")] = Path("out"),
     specs_dir: Annotated[Path | None, typer.Option(help="Folder of specs (default: the checkout's specs/).")] = None,

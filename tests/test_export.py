@@ -1,0 +1,110 @@
+"""`bsn export` and `bsn eval` on a small trained run."""
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import torch
+from typer.testing import CliRunner
+
+import bsn
+from bsn_cli.main import app
+from conftest import SPECS
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):
+    from bsn.trainer import train
+
+    spec = bsn.trainer.apply_overrides(
+        bsn.load_spec(SPECS / "walker2d_5p.yaml"),
+        {"random_steps": 50, "learning_starts": 64, "batch_size": 32, "eval_every": 100, "eval_episodes": 1},
+    )
+    spec.policy.hidden = [32, 32]
+    out = tmp_path_factory.mktemp("run") / "walker"
+    train(spec, steps=100, run_dir=out, threads=1, progress=False, log=lambda *_: None)
+    return out
+
+
+def test_onnx_matches_torch(run_dir, tmp_path):
+    ort = pytest.importorskip("onnxruntime")
+    from bsn.inference import load_policy
+
+    result = runner.invoke(app, ["export", str(run_dir), "--format", "onnx", "-o", str(tmp_path / "p.onnx")])
+    assert result.exit_code == 0, result.output
+    obs = np.random.default_rng(0).standard_normal((32, 17)).astype(np.float32)
+    (onnx_action,) = ort.InferenceSession(str(tmp_path / "p.onnx")).run(None, {"obs": obs})
+    with torch.no_grad():
+        reference = load_policy(run_dir).deterministic(torch.as_tensor(obs)).numpy()
+    assert np.abs(onnx_action - reference).max() <= 1e-5
+
+
+def test_torchscript_matches_torch(run_dir, tmp_path):
+    from bsn.inference import load_policy
+
+    result = runner.invoke(app, ["export", str(run_dir), "--format", "torchscript", "-o", str(tmp_path / "p.pt")])
+    assert result.exit_code == 0, result.output
+    obs = torch.randn(5, 17)
+    scripted = torch.jit.load(str(tmp_path / "p.pt"))
+    assert torch.allclose(scripted(obs), load_policy(run_dir).deterministic(obs), atol=1e-5)
+
+
+def test_export_errors(tmp_path, run_dir):
+    assert "not a run directory" in runner.invoke(app, ["export", str(tmp_path), "-o", "x.onnx"]).stderr
+    bad = runner.invoke(app, ["export", str(run_dir), "--format", "tflite", "-o", str(tmp_path / "x")])
+    assert bad.exit_code == 1 and "unknown format" in bad.stderr
+
+
+def test_eval_prints_seeded_returns(run_dir):
+    first = runner.invoke(app, ["eval", str(run_dir), "--episodes", "3"])
+    second = runner.invoke(app, ["eval", str(run_dir), "--episodes", "3"])
+    assert first.exit_code == 0, first.output
+    assert "over 3 episodes (seeds 0..2)" in first.stdout and first.stdout == second.stdout
+
+
+def test_eval_video_coloured_by_tactic(run_dir, tmp_path):
+    # A fresh process: MuJoCo picks its GL backend (bsn eval sets MUJOCO_GL=egl) when first imported.
+    result = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "bsn_cli.main",
+            "eval",
+            str(run_dir),
+            "--episodes",
+            "1",
+            "--video",
+            str(tmp_path / "w.mp4"),
+            "--color-tactics",
+        ],
+        capture_output=True,
+        text=True,
+    )
+    if "no video" in result.stderr:  # no GL on this machine: the message says so and the returns still print
+        assert "returns:" in result.stdout and "Traceback" not in result.stderr
+        pytest.skip(result.stderr)
+    assert result.returncode == 0, result.stderr
+    assert (tmp_path / "w.mp4").stat().st_size > 1000
+
+
+def test_body_colours_follow_tactics():
+    import gymnasium as gym
+
+    from bsn.video import body_tactics
+
+    graph = bsn.resolve(bsn.load_spec(SPECS / "walker2d_5p.yaml"))
+    model = gym.make("Walker2d-v5").unwrapped.model
+    import mujoco
+
+    owner = {mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b): t for b, t in body_tactics(model, graph).items()}
+    assert owner == {
+        "thigh": "hips",
+        "thigh_left": "hips",
+        "leg": "right_knee",
+        "leg_left": "left_knee",
+        "foot": "right_ankle",
+        "foot_left": "left_ankle",
+    }
