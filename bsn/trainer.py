@@ -116,6 +116,7 @@ class Trainer:
         self.metrics = CsvLog(self.run_dir / METRICS)
         self.eval_log = CsvLog(self.run_dir / EVALUATIONS)
         self._tb = None
+        self.on_eval: Callable[[dict], None] | None = None  # e.g. bsn compare's results store
 
     # -- the loop ----------------------------------------------------------------
     def run(self, log: Callable[[str], None] = print) -> TrainResult:
@@ -221,6 +222,8 @@ class Trainer:
         returns = evaluate(policy, self.eval_env, self.cfg.eval_episodes, self.seed + EVAL_SEED_OFFSET)
         record = {"step": self.step, "mean": float(np.mean(returns)), "std": float(np.std(returns)), "returns": returns}
         self.evaluations.append(record)
+        if self.on_eval is not None:
+            self.on_eval(record)
         self.eval_log.write(
             {
                 "step": self.step,
@@ -307,8 +310,11 @@ def train(
     overrides: dict[str, Any] | list[str] | None = None,
     progress: bool = True,
     log: Callable[[str], None] = print,
+    on_eval: Callable[[dict], None] | None = None,
 ) -> TrainResult:
-    """Train a spec with BSAC and return the run. `spec` may be a Spec or a path to one."""
+    """Train a spec with BSAC and return the run. `spec` may be a Spec or a path to one.
+
+    `on_eval(record)` is called after every evaluation with {"step", "mean", "std", "returns"}."""
     spec_text = None
     if not isinstance(spec, Spec):
         spec_text = Path(spec).read_text()
@@ -336,6 +342,7 @@ def train(
             f"{run_dir} already holds a run; continue it with --resume {run_dir} or pick another --run-dir"
         )
     trainer = Trainer(spec, run_dir, seed, spec.train.total_steps, threads, progress, spec_text)
+    trainer.on_eval = on_eval
     write_json(
         run_dir / CONFIG,
         {
@@ -353,7 +360,12 @@ def train(
 
 
 def resume(
-    run_dir: str | Path, *, steps: int | None = None, progress: bool = True, log: Callable[[str], None] = print
+    run_dir: str | Path,
+    *,
+    steps: int | None = None,
+    progress: bool = True,
+    log: Callable[[str], None] = print,
+    on_eval: Callable[[dict], None] | None = None,
 ) -> TrainResult:
     """Continue a run from its newest checkpoint, exactly where it stopped."""
     run_dir = Path(run_dir)
@@ -381,6 +393,7 @@ def resume(
         config["spec"] = spec.model_dump(mode="json")
         write_json(run_dir / CONFIG, config)
     trainer = Trainer(spec, run_dir, int(config["seed"]), total, config.get("threads"), progress)
+    trainer.on_eval = on_eval
     trainer.load_checkpoint(state)
     log(f"resuming {spec.name} at step {trainer.step} of {total} -> {run_dir}")
     return trainer.run(log)

@@ -287,6 +287,115 @@ def evaluate_run(
 
 
 @app.command()
+def compare(
+    env: Annotated[str, typer.Option(help="Gymnasium env id, e.g. Hopper-v5.")],
+    algos: Annotated[
+        str, typer.Option(help="LABEL:SPEC.yaml for bsn, sb3-sac/td3/ddpg/ppo for baselines, comma-separated.")
+    ],
+    seeds: Annotated[int, typer.Option(help="Seeds 0..N-1.")] = 3,
+    steps: Annotated[int, typer.Option(help="Environment steps per run.")] = 100_000,
+    eval_every: Annotated[int, typer.Option(help="Environment steps between evaluations.")] = 5_000,
+    eval_episodes: Annotated[int, typer.Option(help="Deterministic episodes per evaluation.")] = 10,
+    workspace: Annotated[Path, typer.Option(help="Holds results.db and the run directories.")] = Path("workspace"),
+    workers: Annotated[int, typer.Option(help="Parallel local processes (torch threads are split among them).")] = 1,
+    ray: Annotated[bool, typer.Option("--ray", help="Run the jobs as Ray tasks.")] = False,
+    ray_address: Annotated[
+        str | None, typer.Option(help="Ray cluster address (default: start a local instance).")
+    ] = None,
+) -> None:
+    """Run bsn specs and SB3 baselines on the same env, budget, seeds and evaluation protocol."""
+    from bsn.compare import CompareError, parse_algos
+    from bsn.compare import compare as run_compare
+
+    try:
+        outcomes = run_compare(
+            env,
+            parse_algos(algos),
+            list(range(seeds)),
+            steps,
+            eval_every=eval_every,
+            eval_episodes=eval_episodes,
+            workspace=workspace,
+            workers=workers,
+            use_ray=ray or ray_address is not None,
+            ray_address=ray_address,
+            log=out.print,
+        )
+    except SpecError as exc:
+        _print_problems(exc)
+        raise typer.Exit(1) from None
+    except CompareError as exc:
+        raise _fail(str(exc)) from None
+    failed = [o for o in outcomes if o["status"] == "failed"]
+    for o in failed:
+        err.print(f"failed: {o['key']}: {o.get('message', '')}", markup=False)
+    out.print(f"done; see `bsn runs --workspace {workspace}` and `bsn plot --workspace {workspace}`")
+    if failed:
+        raise typer.Exit(1)
+
+
+@app.command()
+def runs(
+    workspace: Annotated[Path, typer.Option(help="Workspace with results.db.")] = Path("workspace"),
+    env: Annotated[str | None, typer.Option(help="Only this env.")] = None,
+    algo: Annotated[str | None, typer.Option(help="Only this algorithm label.")] = None,
+    status: Annotated[str | None, typer.Option(help="Only this status (finished, running, failed, ...).")] = None,
+) -> None:
+    """List the runs in a workspace's results store."""
+    from rich.table import Table
+
+    from bsn.results import ResultsDB
+
+    if not (workspace / "results.db").is_file():
+        raise _fail(f"{workspace}: no results.db here (run bsn compare first)")
+    db = ResultsDB(workspace / "results.db")
+    table = Table("env", "algo", "seed", "steps", "status", "evals", "last step", "last return", "wall (min)")
+    for run in db.runs(env=env, algo=algo, status=status):
+        evals = db.evals(run["id"])
+        last = evals[-1] if evals else None
+        table.add_row(
+            run["env"],
+            run["algo"],
+            str(run["seed"]),
+            str(run["steps"]),
+            run["status"],
+            str(len(evals)),
+            str(last["step"]) if last else "-",
+            f"{last['mean']:.1f}" if last else "-",
+            f"{run['wall_s'] / 60:.1f}" if run["wall_s"] else "-",
+        )
+    out.print(table)
+
+
+@app.command()
+def plot(
+    workspace: Annotated[Path, typer.Option(help="Workspace with results.db.")] = Path("workspace"),
+    env: Annotated[list[str] | None, typer.Option(help="Envs to plot (default: all in the store).")] = None,
+    out_dir: Annotated[Path | None, typer.Option(help="Where to write (default: WORKSPACE/plots).")] = None,
+) -> None:
+    """Learning curves (mean and 95% bootstrap CI over seeds) and a table of returns, per env."""
+    from bsn.report import load_curves, table
+    from bsn.report import plot as plot_curves
+    from bsn.results import ResultsDB
+
+    if not (workspace / "results.db").is_file():
+        raise _fail(f"{workspace}: no results.db here (run bsn compare first)")
+    db = ResultsDB(workspace / "results.db")
+    envs = env or sorted({r["env"] for r in db.runs()})
+    target = out_dir or workspace / "plots"
+    for name in envs:
+        curves = load_curves(db, name)
+        if not curves.steps:
+            err.print(f"{name}: no evaluations yet")
+            continue
+        written = plot_curves(curves, target / f"{name}")
+        text = table(curves)
+        (target / f"{name}.md").write_text(text)
+        out.print(text, markup=False)
+        out.print("wrote " + ", ".join(str(p) for p in [*written, target / f"{name}.md"]))
+
+
+@app.command()
 def demo(
     out_dir: Annotated[Path, typer.Option("-o", "--out-dir", help="Where to write the results.")] = Path("out"),
     specs_dir: Annotated[Path | None, typer.Option(help="Folder of specs (default: the checkout's specs/).")] = None,

@@ -1,0 +1,231 @@
+"""`bsn compare`: bsn specs and SB3 baselines on the same env, budget, seeds and evaluation.
+
+Runs are identified by env/algo/seed/steps. Rerunning skips finished runs, resumes
+interrupted bsn runs exactly from their checkpoints and restarts interrupted SB3 runs.
+Every evaluation lands in the workspace's SQLite store as it happens.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from bsn.results import ResultsDB
+from bsn.run_dir import package_versions
+
+SB3_ALGOS = ("sac", "td3", "ddpg", "ppo")
+EVAL_SEED_OFFSET = 1_000_000
+
+
+class CompareError(ValueError):
+    pass
+
+
+@dataclass(frozen=True)
+class Algo:
+    label: str  # "bsac", "sac", "sb3-td3", ...
+    spec_path: str | None = None  # bsn spec, or None for an SB3 baseline
+
+    @property
+    def sb3(self) -> str | None:
+        return self.label[4:] if self.spec_path is None else None
+
+
+def parse_algos(text: str) -> list[Algo]:
+    """'bsac:specs/hopper_3p.yaml,sb3-sac,sb3-td3' -> Algo list."""
+    algos = []
+    for item in filter(None, (part.strip() for part in text.split(","))):
+        label, sep, path = item.partition(":")
+        if sep:
+            if not Path(path).is_file():
+                raise CompareError(f"--algos {item!r}: spec file {path} not found")
+            algos.append(Algo(label, path))
+        elif label.startswith("sb3-") and label[4:] in SB3_ALGOS:
+            algos.append(Algo(label))
+        else:
+            raise CompareError(
+                f"--algos {item!r}: use LABEL:SPEC.yaml or one of {', '.join('sb3-' + a for a in SB3_ALGOS)}"
+            )
+    if len({a.label for a in algos}) != len(algos):
+        raise CompareError("--algos: labels must be unique")
+    return algos
+
+
+def run_key(env: str, label: str, seed: int, steps: int) -> str:
+    return f"{env}/{label}/seed{seed}/{steps}"
+
+
+def plan(
+    env: str,
+    algos: list[Algo],
+    seeds: list[int],
+    steps: int,
+    eval_every: int,
+    eval_episodes: int,
+    workspace: Path,
+    threads: int,
+) -> list[dict]:
+    """One picklable job per (algorithm, seed)."""
+    import bsn
+
+    hashes = {}
+    for algo in algos:
+        if algo.spec_path is not None:
+            spec = bsn.load_spec(algo.spec_path)
+            if spec.robot.env != env:
+                raise CompareError(f"{algo.spec_path}: its robot is {spec.robot.env!r}, not --env {env}")
+            dumped = json.dumps(spec.model_dump(mode="json"), sort_keys=True).encode()
+            hashes[algo.label] = hashlib.sha1(dumped).hexdigest()[:12]
+    jobs = []
+    for seed in seeds:  # seed-major: a sweep cut short still has every algorithm on the first seeds
+        for algo in algos:
+            jobs.append(
+                {
+                    "env": env,
+                    "label": algo.label,
+                    "spec_path": algo.spec_path,
+                    "sb3": algo.sb3,
+                    "seed": seed,
+                    "steps": steps,
+                    "eval_every": eval_every,
+                    "eval_episodes": eval_episodes,
+                    "spec_hash": hashes.get(algo.label),
+                    "workspace": str(workspace),
+                    "threads": threads,
+                    "run_dir": str(workspace / "runs" / env / algo.label / f"seed{seed}-{steps}"),
+                }
+            )
+    return jobs
+
+
+def run_job(job: dict) -> dict:
+    """Run (or skip, or resume) one job; safe in a worker process or a Ray task."""
+    import torch
+
+    torch.set_num_threads(job["threads"])
+    db = ResultsDB(Path(job["workspace"]) / "results.db")
+    key = run_key(job["env"], job["label"], job["seed"], job["steps"])
+    existing = db.run(key)
+    if existing is not None and existing["status"] == "finished":
+        return {"key": key, "status": "skipped"}
+    config = {k: job[k] for k in ("env", "label", "spec_path", "sb3", "seed", "steps", "eval_every", "eval_episodes")}
+    run_id = db.upsert_run(
+        key,
+        env=job["env"],
+        algo=job["label"],
+        seed=job["seed"],
+        steps=job["steps"],
+        config=config,
+        versions=package_versions(),
+        status="running",
+        spec_hash=job["spec_hash"],
+        run_dir=job["run_dir"],
+    )
+    record = lambda r: db.add_eval(run_id, r["step"], r["returns"])  # noqa: E731
+    run_dir = Path(job["run_dir"])
+    start = time.perf_counter()
+    try:
+        if job["sb3"] is None:
+            from bsn.trainer import resume, train
+
+            overrides = {"eval_every": job["eval_every"], "eval_episodes": job["eval_episodes"]}
+            checkpoints = sorted((run_dir / "checkpoints").glob("ckpt_*.pt"))
+            if (run_dir / "config.json").exists() and checkpoints:
+                step = int(checkpoints[-1].stem.split("_")[1])
+                db.clear_evals_after(run_id, step)
+                result = resume(run_dir, progress=False, log=lambda *_: None, on_eval=record)
+            else:
+                if run_dir.exists():
+                    import shutil
+
+                    shutil.rmtree(run_dir)  # started but never checkpointed: start again
+                result = train(
+                    job["spec_path"],
+                    steps=job["steps"],
+                    seed=job["seed"],
+                    run_dir=run_dir,
+                    overrides=overrides,
+                    progress=False,
+                    log=lambda *_: None,
+                    on_eval=record,
+                )
+            status = "finished" if result.status == "finished" else "interrupted"
+        else:
+            from bsn.baselines import train_sb3
+
+            db.clear_evals_after(run_id, -1)  # SB3 runs restart from scratch
+            if (run_dir / "evaluations.csv").exists():
+                (run_dir / "evaluations.csv").unlink()
+            train_sb3(
+                job["sb3"],
+                job["env"],
+                job["seed"],
+                job["steps"],
+                run_dir,
+                job["eval_every"],
+                job["eval_episodes"],
+                job["seed"] + EVAL_SEED_OFFSET,
+                on_eval=record,
+            )
+            status = "finished"
+    except KeyboardInterrupt:
+        db.set_status(run_id, "interrupted", wall_s=time.perf_counter() - start)
+        raise
+    except Exception as exc:  # one failed run must not stop the sweep
+        db.set_status(run_id, "failed", wall_s=time.perf_counter() - start, message=f"{type(exc).__name__}: {exc}")
+        return {"key": key, "status": "failed", "message": str(exc)}
+    db.set_status(run_id, status, wall_s=time.perf_counter() - start)
+    return {"key": key, "status": status}
+
+
+def compare(
+    env: str,
+    algos: list[Algo],
+    seeds: list[int],
+    steps: int,
+    *,
+    eval_every: int = 5_000,
+    eval_episodes: int = 10,
+    workspace: Path = Path("workspace"),
+    workers: int = 1,
+    ray_address: str | None = None,
+    use_ray: bool = False,
+    log: Callable[[str], None] = print,
+) -> list[dict]:
+    """Run every (algorithm, seed) job; returns their outcomes."""
+    workspace = Path(workspace)
+    ResultsDB(workspace / "results.db")  # create it before workers race to
+    cores = os.cpu_count() or 1
+    threads = max(1, cores // max(1, workers))
+    jobs = plan(env, algos, seeds, steps, eval_every, eval_episodes, workspace, threads)
+    log(f"{len(jobs)} runs ({len(algos)} algorithms x {len(seeds)} seeds, {steps} steps each) -> {workspace}")
+    outcomes = []
+    if use_ray:
+        import ray
+
+        ray.init(address=ray_address, ignore_reinit_error=True, log_to_driver=False)
+        remote = ray.remote(num_cpus=threads)(run_job)
+        pending = [remote.remote(job) for job in jobs]
+        while pending:
+            done, pending = ray.wait(pending, num_returns=1)
+            outcomes.append(ray.get(done[0]))
+            log(f"[{len(outcomes)}/{len(jobs)}] {outcomes[-1]['key']}: {outcomes[-1]['status']}")
+    elif workers <= 1:
+        for job in jobs:
+            outcomes.append(run_job(job))
+            log(f"[{len(outcomes)}/{len(jobs)}] {outcomes[-1]['key']}: {outcomes[-1]['status']}")
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+            futures = [pool.submit(run_job, job) for job in jobs]
+            for future in as_completed(futures):
+                outcomes.append(future.result())
+                log(f"[{len(outcomes)}/{len(jobs)}] {outcomes[-1]['key']}: {outcomes[-1]['status']}")
+    return outcomes

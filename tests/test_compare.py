@@ -1,0 +1,124 @@
+"""`bsn compare` at toy scale: bsn specs and SB3 baselines, skip and resume, Ray."""
+
+import pytest
+from typer.testing import CliRunner
+
+from bsn.compare import CompareError, compare, parse_algos
+from bsn.results import ResultsDB
+from bsn_cli.main import app
+
+TINY = """
+name: tiny_hopper
+robot: {env: Hopper-v5}
+policy: {hidden: [32, 32]}
+tactics:
+  - {name: hip, actuators: [thigh_joint]}
+  - {name: knee, actuators: [leg_joint], parents: [hip]}
+  - {name: ankle, actuators: [foot_joint], parents: [knee]}
+train: {random_steps: 100, learning_starts: 100, batch_size: 32, critic_hidden: [32, 32], checkpoint_every: 100}
+"""
+
+
+def test_parse_algos(write_spec):
+    spec = write_spec(TINY)
+    algos = parse_algos(f"bsac:{spec},sb3-sac,sb3-ppo")
+    assert [a.label for a in algos] == ["bsac", "sb3-sac", "sb3-ppo"] and algos[1].sb3 == "sac"
+    with pytest.raises(CompareError, match="use LABEL:SPEC.yaml"):
+        parse_algos("sb3-a2c")
+    with pytest.raises(CompareError, match="not found"):
+        parse_algos("bsac:nowhere.yaml")
+
+
+def test_compare_runs_skips_and_resumes(write_spec, tmp_path, monkeypatch):
+    spec = write_spec(TINY)
+    algos = parse_algos(f"bsac:{spec},sb3-ppo")
+    ws = tmp_path / "ws"
+    outcomes = compare("Hopper-v5", algos, [0], 200, eval_every=100, eval_episodes=1, workspace=ws, log=lambda *_: None)
+    assert [o["status"] for o in outcomes] == ["finished", "finished"]
+    db = ResultsDB(ws / "results.db")
+    runs = {r["algo"]: r for r in db.runs()}
+    assert [e["step"] for e in db.evals(runs["bsac"]["id"])] == [100, 200]
+    assert [e["step"] for e in db.evals(runs["sb3-ppo"]["id"])] == [100, 200]  # PPO stops at the budget
+    again = compare("Hopper-v5", algos, [0], 200, eval_every=100, eval_episodes=1, workspace=ws, log=lambda *_: None)
+    assert [o["status"] for o in again] == ["skipped", "skipped"]
+    # An interrupted bsn run resumes from its checkpoint.
+    from bsn.trainer import Trainer
+
+    original = Trainer._env_step
+
+    def interrupt(self):
+        if self.step == 150:
+            raise KeyboardInterrupt
+        original(self)
+
+    monkeypatch.setattr(Trainer, "_env_step", interrupt)
+    cut = compare("Hopper-v5", algos[:1], [1], 200, eval_every=100, eval_episodes=1, workspace=ws, log=lambda *_: None)
+    assert cut[0]["status"] == "interrupted"
+    monkeypatch.setattr(Trainer, "_env_step", original)
+    resumed = compare(
+        "Hopper-v5", algos[:1], [1], 200, eval_every=100, eval_episodes=1, workspace=ws, log=lambda *_: None
+    )
+    assert resumed[0]["status"] == "finished"
+    run = db.run("Hopper-v5/bsac/seed1/200")
+    assert [e["step"] for e in db.evals(run["id"])] == [100, 200]
+
+
+def test_spec_for_another_env_is_refused(write_spec, tmp_path):
+    spec = write_spec(TINY)
+    with pytest.raises(CompareError, match="not --env Walker2d-v5"):
+        compare("Walker2d-v5", parse_algos(f"bsac:{spec}"), [0], 100, workspace=tmp_path, log=lambda *_: None)
+
+
+def test_cli_compare_runs_and_plot(write_spec, tmp_path):
+    spec = write_spec(TINY)
+    ws = tmp_path / "ws"
+    runner = CliRunner()
+    result = runner.invoke(
+        app,
+        [
+            "compare",
+            "--env",
+            "Hopper-v5",
+            "--algos",
+            f"bsac:{spec},sb3-ppo",
+            "--seeds",
+            "2",
+            "--steps",
+            "200",
+            "--eval-every",
+            "100",
+            "--eval-episodes",
+            "1",
+            "--workspace",
+            str(ws),
+            "--workers",
+            "2",
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    listing = runner.invoke(app, ["runs", "--workspace", str(ws), "--status", "finished"])
+    assert listing.exit_code == 0 and listing.stdout.count("finish") >= 4
+    plotted = runner.invoke(app, ["plot", "--workspace", str(ws)])
+    assert plotted.exit_code == 0, plotted.output
+    assert (ws / "plots" / "Hopper-v5.png").stat().st_size > 5000 and (ws / "plots" / "Hopper-v5.svg").exists()
+    assert "| bsac | 2 |" in (ws / "plots" / "Hopper-v5.md").read_text()
+
+
+def test_ray_local_instance(write_spec, tmp_path):
+    ray = pytest.importorskip("ray")
+    spec = write_spec(TINY)
+    try:
+        outcomes = compare(
+            "Hopper-v5",
+            parse_algos(f"bsac:{spec}"),
+            [0, 1],
+            150,
+            eval_every=150,
+            eval_episodes=1,
+            workspace=tmp_path / "ws",
+            use_ray=True,
+            log=lambda *_: None,
+        )
+    finally:
+        ray.shutdown()
+    assert sorted(o["status"] for o in outcomes) == ["finished", "finished"]

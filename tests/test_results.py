@@ -1,0 +1,78 @@
+"""The results store under concurrent writers, and the report's statistics."""
+
+import multiprocessing
+
+import numpy as np
+
+from bsn.report import Curves, bootstrap_ci, iqm, load_curves, table
+from bsn.results import ResultsDB
+
+
+def _writer(path, worker, n):
+    db = ResultsDB(path)
+    for k in range(n):
+        run_id = db.upsert_run(
+            f"env/algo{worker}/seed{k}/100",
+            env="env",
+            algo=f"algo{worker}",
+            seed=k,
+            steps=100,
+            config={"k": k},
+            versions={},
+            status="running",
+        )
+        for step in range(0, 100, 10):
+            db.add_eval(run_id, step, [float(worker), float(k), float(step)])
+        db.set_status(run_id, "finished", wall_s=1.0)
+
+
+def test_parallel_writers_do_not_corrupt_the_store(tmp_path):
+    path = tmp_path / "results.db"
+    ResultsDB(path)
+    ctx = multiprocessing.get_context("spawn")
+    procs = [ctx.Process(target=_writer, args=(path, w, 8)) for w in range(4)]
+    for p in procs:
+        p.start()
+    for p in procs:
+        p.join(120)
+        assert p.exitcode == 0
+    db = ResultsDB(path)
+    runs = db.runs()
+    assert len(runs) == 32 and {r["status"] for r in runs} == {"finished"}
+    for run in runs:
+        evals = db.evals(run["id"])
+        assert [e["step"] for e in evals] == list(range(0, 100, 10))
+        assert all(abs(e["mean"] - (int(run["algo"][-1]) + run["seed"] + e["step"]) / 3) < 1e-9 for e in evals)
+    with db._connect() as conn:
+        assert conn.execute("PRAGMA journal_mode").fetchone()[0] == "wal"
+        assert conn.execute("PRAGMA integrity_check").fetchone()[0] == "ok"
+
+
+def test_iqm_and_bootstrap():
+    assert iqm([1, 2, 3, 4, 100, -50, 5, 6]) == np.mean([2, 3, 4, 5])  # middle 50% of 8 values
+    values = np.random.default_rng(0).normal(10, 1, size=(20, 3))
+    low, high = bootstrap_ci(values)
+    assert np.all(low < values.mean(0)) and np.all(values.mean(0) < high) and np.all(high - low < 2)
+
+
+def test_curves_and_table(tmp_path):
+    db = ResultsDB(tmp_path / "r.db")
+    for algo, base in (("a", 100.0), ("b", 200.0)):
+        for seed in range(3):
+            rid = db.upsert_run(
+                f"E/{algo}/{seed}",
+                env="E",
+                algo=algo,
+                seed=seed,
+                steps=300_000,
+                config={},
+                versions={},
+                status="finished",
+            )
+            for step in (100_000, 200_000, 300_000):
+                db.add_eval(rid, step, [base + seed + step / 1000])
+    curves = load_curves(db, "E")
+    assert isinstance(curves, Curves) and curves.returns["a"].shape == (3, 3)
+    text = table(curves)
+    assert "100,000 steps" in text and "300,000 steps" in text
+    assert "| a | 3 | 201 [" in text and "(201)" in text
