@@ -4,6 +4,7 @@ into a clear message and a non-zero exit code."""
 from __future__ import annotations
 
 import json
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
 
@@ -31,6 +32,18 @@ def _fail(message: str) -> typer.Exit:
 def _print_problems(exc: SpecError) -> None:
     for problem in exc.problems:
         err.print(str(problem), markup=False, soft_wrap=True)
+
+
+@contextmanager
+def _user_errors(*known: type[Exception]):
+    """A SpecError prints its FILE:LINE:COL problems, a `known` error its message; both exit 1."""
+    try:
+        yield
+    except SpecError as exc:
+        _print_problems(exc)
+        raise typer.Exit(1) from None
+    except known as exc:
+        raise _fail(str(exc)) from None
 
 
 @app.command()
@@ -61,14 +74,9 @@ def draw(
     """Draw the strategy network (and optionally the robot) with Graphviz."""
     from bsn.draw import draw as draw_graph
 
-    try:
+    with _user_errors(ValueError, RuntimeError, OSError):
         graph = bsn.resolve(bsn.load_spec(spec))
         written = draw_graph(graph, output, robot=robot)
-    except SpecError as exc:
-        _print_problems(exc)
-        raise typer.Exit(1) from None
-    except (ValueError, RuntimeError, OSError) as exc:
-        raise _fail(str(exc)) from None
     out.print(f"wrote {written}")
 
 
@@ -152,7 +160,7 @@ def train(
     from bsn.trainer import resume as resume_run
     from bsn.trainer import train as train_run
 
-    try:
+    with _user_errors(TrainingError, CheckpointError, EnvError, RobotModelError, OSError):
         if resume is not None:
             if spec is not None or set_:
                 raise _fail("--resume continues a run with its recorded spec; do not pass a spec or --set")
@@ -173,11 +181,6 @@ def train(
                 progress=progress,
                 log=out.print,
             )
-    except SpecError as exc:
-        _print_problems(exc)
-        raise typer.Exit(1) from None
-    except (TrainingError, CheckpointError, EnvError, RobotModelError, OSError) as exc:
-        raise _fail(str(exc)) from None
     last = result.final_return
     summary = f"{result.status} at step {result.step}" + (
         f", last evaluation return {last:.1f}" if last is not None else ""
@@ -225,13 +228,8 @@ def export(
     from bsn.export import export_policy
     from bsn.inference import RunError, load_policy
 
-    try:
+    with _user_errors(RunError, ValueError, OSError):
         written = export_policy(load_policy(run_dir), format, output)
-    except SpecError as exc:
-        _print_problems(exc)
-        raise typer.Exit(1) from None
-    except (RunError, ValueError, OSError) as exc:
-        raise _fail(str(exc)) from None
     out.print(f"wrote {written}")
 
 
@@ -254,14 +252,9 @@ def evaluate_run(
     from bsn.evaluation import evaluate
     from bsn.inference import RunError, load_policy
 
-    try:
+    with _user_errors(RunError, EnvError, OSError):
         loaded = load_policy(run_dir)
         env = make_training_env(loaded.spec)
-    except SpecError as exc:
-        _print_problems(exc)
-        raise typer.Exit(1) from None
-    except (RunError, EnvError, OSError) as exc:
-        raise _fail(str(exc)) from None
     policy_net = loaded.deterministic
 
     def policy(obs):
@@ -307,7 +300,7 @@ def compare(
     from bsn.compare import CompareError, parse_algos
     from bsn.compare import compare as run_compare
 
-    try:
+    with _user_errors(CompareError):
         outcomes = run_compare(
             env,
             parse_algos(algos),
@@ -321,11 +314,6 @@ def compare(
             ray_address=ray_address,
             log=out.print,
         )
-    except SpecError as exc:
-        _print_problems(exc)
-        raise typer.Exit(1) from None
-    except CompareError as exc:
-        raise _fail(str(exc)) from None
     failed = [o for o in outcomes if o["status"] == "failed"]
     for o in failed:
         err.print(f"failed: {o['key']}: {o.get('message', '')}", markup=False)
@@ -406,13 +394,8 @@ def demo(
     from bsn.quickstart import SPECS_DIR, run_demo
     from bsn.trainer import TrainingError
 
-    try:
+    with _user_errors(RuntimeError, OSError, TrainingError):
         run_demo(out_dir, log=out.print, specs_dir=specs_dir or SPECS_DIR, train_steps=train_steps, progress=progress)
-    except SpecError as exc:
-        _print_problems(exc)
-        raise typer.Exit(1) from None
-    except (RuntimeError, OSError, TrainingError) as exc:
-        raise _fail(str(exc)) from None
 
 
 if __name__ == "__main__":  # pragma: no cover

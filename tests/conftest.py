@@ -9,6 +9,17 @@ ROOT = Path(__file__).resolve().parent.parent
 SPECS = ROOT / "specs"
 FIXTURES = Path(__file__).resolve().parent / "fixtures"
 
+# hopper_3p with tiny networks: fast enough for many short training runs; tests add a train: block.
+TINY_HOPPER = """
+name: tiny_hopper
+robot: {env: Hopper-v5}
+policy: {hidden: [32, 32]}
+tactics:
+  - {name: hip, actuators: [thigh_joint]}
+  - {name: knee, actuators: [leg_joint], parents: [hip]}
+  - {name: ankle, actuators: [foot_joint], parents: [knee]}
+"""
+
 
 @pytest.fixture
 def write_spec(tmp_path):

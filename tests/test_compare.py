@@ -6,17 +6,13 @@ from typer.testing import CliRunner
 from bsn.compare import CompareError, compare, parse_algos
 from bsn.results import ResultsDB
 from bsn_cli.main import app
+from conftest import TINY_HOPPER
 
-TINY = """
-name: tiny_hopper
-robot: {env: Hopper-v5}
-policy: {hidden: [32, 32]}
-tactics:
-  - {name: hip, actuators: [thigh_joint]}
-  - {name: knee, actuators: [leg_joint], parents: [hip]}
-  - {name: ankle, actuators: [foot_joint], parents: [knee]}
-train: {random_steps: 100, learning_starts: 100, batch_size: 32, critic_hidden: [32, 32], checkpoint_every: 100}
+TINY = (
+    TINY_HOPPER
+    + """train: {random_steps: 100, learning_starts: 100, batch_size: 32, critic_hidden: [32, 32], checkpoint_every: 100}
 """
+)
 
 
 def test_parse_algos(write_spec):

@@ -8,16 +8,11 @@ import torch
 from bsn import checkpoint
 from bsn.run_dir import read_csv
 from bsn.trainer import Trainer, TrainingError, resume, train
+from conftest import TINY_HOPPER
 
-TINY = """
-name: tiny_hopper
-robot: {env: Hopper-v5}
-policy: {hidden: [32, 32]}
-tactics:
-  - {name: hip, actuators: [thigh_joint]}
-  - {name: knee, actuators: [leg_joint], parents: [hip]}
-  - {name: ankle, actuators: [foot_joint], parents: [knee]}
-train:
+TINY = (
+    TINY_HOPPER
+    + """train:
   random_steps: 100
   learning_starts: 100
   batch_size: 32
@@ -27,6 +22,7 @@ train:
   log_every: 50
   checkpoint_every: 150
 """
+)
 
 
 def rows_without_time(path):
