@@ -234,13 +234,25 @@ def _problems_from_validation(exc: ValidationError, source: SourceMap) -> list[P
         if kind == "missing":
             problems.append(source.problem(loc[:-1], f"missing required key {loc[-1]!r}"))
             continue
-        # Unions (int | str) add the member type name to the location; drop it.
-        loc = tuple(p for p in loc if not (isinstance(p, str) and p in {"int", "str", "float"}))
+        # Unions add the member tried to the location ("int", "literal['auto']"); drop it and
+        # report the alternatives of one value together.
+        loc = tuple(p for p in loc if not (isinstance(p, str) and (p in _UNION_TAGS or "[" in p)))
+        message = message.removeprefix("Value error, ")
         if "input" in err and kind not in {"value_error"}:
             message += f" (got {err['input']!r})"
-        message = message.removeprefix("Value error, ")
         problems.append(source.problem(loc, message))
-    return problems
+    merged: dict[tuple, Problem] = {}
+    for p in problems:
+        key = (p.line, p.col, p.path)
+        if key in merged:
+            first = merged[key]
+            merged[key] = Problem(p.file, p.line, p.col, p.path, f"{first.message}; or {p.message}")
+        else:
+            merged[key] = p
+    return list(merged.values())
+
+
+_UNION_TAGS = {"int", "str", "float", "bool"}
 
 
 def _allowed_keys(parent: tuple) -> list[str]:
