@@ -114,3 +114,75 @@ def _write_video(out: Path, frames: list[np.ndarray], fps: int) -> None:
         imageio.mimwrite(out, frames, duration=1000 / fps, loop=0)
     else:
         imageio.mimwrite(out, frames, fps=fps, macro_block_size=8)
+
+
+def mujoco_model_for(spec):
+    """The compiled MjModel behind a spec's robot (env or MJCF)."""
+    if spec.robot.env is not None:
+        from bsn.robots.gym_model import make_env
+
+        env = make_env(spec.robot.env, spec.env_kwargs())
+        model = getattr(env.unwrapped, "model", None)
+        if model is None:
+            raise RenderError(f"{spec.robot.env} has no MuJoCo model to render")
+        return model
+    if spec.robot.mjcf is not None:
+        from bsn.robots.mujoco_model import compile_mjcf
+
+        return compile_mjcf(spec.resolve_path(spec.robot.mjcf))
+    raise RenderError("--render needs a MuJoCo robot (env or mjcf); URDF robots have no renderer here")
+
+
+def render_still(model, graph: StrategyGraph, width: int = 480, height: int = 480) -> np.ndarray:
+    """One image of the robot in its initial pose (keyframe 0 when there is one), bodies coloured by tactic."""
+    import mujoco
+
+    colour_by_tactic(model, graph)
+    width, height = min(width, int(model.vis.global_.offwidth)), min(height, int(model.vis.global_.offheight))
+    data = mujoco.MjData(model)
+    if model.nkey:
+        mujoco.mj_resetDataKeyframe(model, data, 0)
+    mujoco.mj_forward(model, data)
+    try:
+        renderer = mujoco.Renderer(model, height, width)
+    except Exception as exc:
+        raise RenderError(
+            f"cannot render offscreen ({type(exc).__name__}: {exc}); set MUJOCO_GL=egl or osmesa"
+        ) from None
+    camera = mujoco.MjvCamera()
+    camera.type = mujoco.mjtCamera.mjCAMERA_FREE
+    camera.lookat[:] = data.xpos[1:].mean(0)
+    camera.distance = max(1.0, 2.2 * float(np.ptp(data.xpos[1:], axis=0).max()))
+    camera.elevation, camera.azimuth = -20.0, 135.0
+    renderer.update_scene(data, camera)
+    image = renderer.render().copy()
+    renderer.close()
+    return image
+
+
+def draw_with_render(graph: StrategyGraph, model, out: Path) -> Path:
+    """A PNG: the strategy network beside a still of the robot coloured by the same tactics."""
+    import io
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.image as mpimg
+    import matplotlib.pyplot as plt
+
+    from bsn.draw import to_dot
+
+    dag = mpimg.imread(io.BytesIO(to_dot(graph).pipe(format="png")), format="png")
+    still = render_still(model, graph)
+    fig, (left, right) = plt.subplots(1, 2, figsize=(11, 5.5), dpi=110, gridspec_kw={"width_ratios": [1, 1]})
+    left.imshow(dag)
+    right.imshow(still)
+    for ax in (left, right):
+        ax.axis("off")
+    right.set_title("bodies coloured by the tactic that drives them", fontsize=9)
+    fig.tight_layout()
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out)
+    plt.close(fig)
+    return out

@@ -70,10 +70,27 @@ def draw(
     spec: Annotated[Path, typer.Argument(help="Spec file.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Output file: .svg, .png, .pdf or .dot.")],
     robot: Annotated[bool, typer.Option("--robot", help="Draw the robot's kinematic tree beside the network.")] = False,
+    render: Annotated[
+        bool, typer.Option("--render", help="PNG: a MuJoCo still of the robot, coloured by tactic, beside the network.")
+    ] = False,
 ) -> None:
     """Draw the strategy network (and optionally the robot) with Graphviz."""
     from bsn.draw import draw as draw_graph
 
+    if render:
+        import os
+
+        os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; must precede MuJoCo's GL import
+        from bsn.errors import RobotModelError
+        from bsn.video import RenderError, draw_with_render, mujoco_model_for
+
+        if output.suffix.lower() != ".png":
+            raise _fail("--render writes a .png")
+        with _user_errors(RenderError, RobotModelError, RuntimeError, OSError):
+            loaded = bsn.load_spec(spec)
+            written = draw_with_render(bsn.resolve(loaded), mujoco_model_for(loaded), output)
+        out.print(f"wrote {written}")
+        return
     with _user_errors(ValueError, RuntimeError, OSError):
         graph = bsn.resolve(bsn.load_spec(spec))
         written = draw_graph(graph, output, robot=robot)

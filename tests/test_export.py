@@ -108,3 +108,16 @@ def test_body_colours_follow_tactics():
         "foot": "right_ankle",
         "foot_left": "left_ankle",
     }
+
+
+def test_draw_render_still(tmp_path):
+    out = tmp_path / "h.png"
+    result = subprocess.run(
+        [sys.executable, "-m", "bsn_cli.main", "draw", str(SPECS / "hopper_3p.yaml"), "--render", "-o", str(out)],
+        capture_output=True,
+        text=True,
+    )
+    if "cannot render offscreen" in result.stderr:
+        pytest.skip(result.stderr)
+    assert result.returncode == 0, result.stderr
+    assert out.read_bytes()[:4] == b"\x89PNG" and out.stat().st_size > 20_000
