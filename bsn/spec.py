@@ -255,26 +255,27 @@ def _problems_from_validation(exc: ValidationError, source: SourceMap) -> list[P
 _UNION_TAGS = {"int", "str", "float", "bool"}
 
 
+def _model_in(annotation: Any) -> type[BaseModel] | None:
+    """The pydantic model inside an annotation such as `Tactic`, `list[Tactic]` or `NetworkSettings | None`."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in getattr(annotation, "__args__", ()):
+        found = _model_in(arg)
+        if found is not None:
+            return found
+    return None
+
+
 def _allowed_keys(parent: tuple) -> list[str]:
     """Field names allowed at a path, for 'unknown key' messages."""
-    model: type[BaseModel] = Spec
+    model: type[BaseModel] | None = Spec
     for part in parent:
         if isinstance(part, int):
             continue
         field = model.model_fields.get(part)
-        if field is None:
+        model = _model_in(field.annotation) if field is not None else None
+        if model is None:
             return []
-        annotation = field.annotation
-        inner = getattr(annotation, "__args__", None) or (annotation,)
-        candidates = [a for a in inner if isinstance(a, type) and issubclass(a, BaseModel)]
-        if not candidates and inner:
-            for a in inner:
-                for b in getattr(a, "__args__", ()) or ():
-                    if isinstance(b, type) and issubclass(b, BaseModel):
-                        candidates.append(b)
-        if not candidates:
-            return []
-        model = candidates[0]
     return list(model.model_fields)
 
 
