@@ -10,6 +10,21 @@ from bsn.spec import Spec, load_spec
 
 __version__ = "0.1.0"
 
+
+def train(spec, **kwargs):
+    """Train a spec (a Spec or a path) with BSAC; see bsn.trainer.train. Imports torch on first use."""
+    from bsn.trainer import train as _train
+
+    return _train(spec, **kwargs)
+
+
+def resume(run_dir, **kwargs):
+    """Continue a run exactly from its newest checkpoint; see bsn.trainer.resume."""
+    from bsn.trainer import resume as _resume
+
+    return _resume(run_dir, **kwargs)
+
+
 __all__ = [
     "Problem",
     "RobotModelError",
@@ -20,5 +35,7 @@ __all__ = [
     "check",
     "load_spec",
     "resolve",
+    "resume",
     "robot_for",
+    "train",
 ]

@@ -152,3 +152,12 @@ def test_learns_inverted_pendulum(tmp_path):
     best = max(e["mean"] for e in result.evaluations)
     assert result.evaluations[0]["mean"] < 100
     assert best >= 500, [round(e["mean"]) for e in result.evaluations]
+
+
+def test_package_level_train_is_the_trainer(write_spec, tmp_path):
+    import bsn
+
+    result = bsn.train(
+        write_spec(TINY, "tiny.yaml"), steps=120, run_dir=tmp_path / "p", threads=1, progress=False, log=lambda *_: None
+    )
+    assert result.step == 120 and (tmp_path / "p" / "evaluations.csv").is_file()
