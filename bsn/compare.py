@@ -15,11 +15,11 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from bsn.evaluation import EVAL_SEED_OFFSET
 from bsn.results import ResultsDB
 from bsn.run_dir import package_versions
 
 SB3_ALGOS = ("sac", "td3", "ddpg", "ppo")
-EVAL_SEED_OFFSET = 1_000_000
 
 
 class CompareError(ValueError):

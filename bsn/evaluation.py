@@ -6,6 +6,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+EVAL_SEED_OFFSET = 1_000_000  # evaluation episodes of seed s start at s + this: never a training seed
+
 
 def evaluate(policy: Callable[[np.ndarray], np.ndarray], env, episodes: int, seed: int) -> list[float]:
     """Returns of `episodes` episodes; episode k is reset with seed `seed + k`.

@@ -23,13 +23,11 @@ import yaml
 from bsn import checkpoint, envs
 from bsn.agent import BSACAgent
 from bsn.buffer import ReplayBuffer
-from bsn.evaluation import evaluate
+from bsn.evaluation import EVAL_SEED_OFFSET, evaluate
 from bsn.inference import RunError, spec_of_run
 from bsn.resolve import resolve
 from bsn.run_dir import CONFIG, EVALUATIONS, METRICS, CsvLog, package_versions, write_json
 from bsn.spec import Spec, TrainConfig, load_spec
-
-EVAL_SEED_OFFSET = 1_000_000  # evaluation episodes never share seeds with training
 
 
 class TrainingError(Exception):
@@ -58,7 +56,10 @@ def apply_overrides(spec: Spec, overrides: dict[str, Any] | list[str] | None) ->
             key, sep, value = item.partition("=")
             if not sep or not key.startswith("train.") or len(key) <= 6:
                 raise TrainingError(f"--set {item!r}: expected train.KEY=VALUE")
-            parsed[key[6:]] = yaml.safe_load(value) if value else value
+            try:
+                parsed[key[6:]] = yaml.safe_load(value) if value else value
+            except yaml.YAMLError:
+                raise TrainingError(f"--set {item!r}: the value is not valid YAML") from None
         overrides = parsed
     unknown = sorted(set(overrides) - set(TrainConfig.model_fields))
     if unknown:
