@@ -88,18 +88,23 @@ def _add_robot(dot: graphviz.Digraph, graph: StrategyGraph, colours: dict[str, s
             tree.node("b_" + _q(body.name), label=label, shape="ellipse", style="filled", fillcolor="#eeeeee")
             if body.parent is not None:
                 tree.edge("b_" + _q(body.parent), "b_" + _q(body.name))
+        by_body: dict[str | None, list] = {}
         for a in model.actuators:
-            tactic = owner[a.index]
-            tree.node(
-                f"a{a.index}",
-                label=f"{a.label}\\n[{a.index}] {tactic}",
-                shape="box",
-                style="filled",
-                fillcolor=colours[tactic],
-                fontsize="9",
+            by_body.setdefault(a.body, []).append(a)
+        for body, actuators in by_body.items():
+            # One table per body, a row per actuator filled with its tactic's colour, on the body's rank.
+            rows = "".join(
+                f'<TR><TD BGCOLOR="{colours[owner[a.index]]}">{_html(a.label)} [{a.index}] {_html(owner[a.index])}</TD></TR>'
+                for a in actuators
             )
-            if a.body is not None:
-                tree.edge("b_" + _q(a.body), f"a{a.index}", style="dashed", arrowhead="none")
+            node_id = "acts_" + _q(body or "none")
+            with tree.subgraph() as rank:
+                rank.attr(rank="same")
+                label = f'<<TABLE BORDER="0" CELLBORDER="1" CELLSPACING="0" CELLPADDING="3">{rows}</TABLE>>'
+                rank.node(node_id, label=label, shape="plaintext", fontsize="9")
+                if body is not None:
+                    rank.node("b_" + _q(body))
+                    rank.edge("b_" + _q(body), node_id, style="dashed", arrowhead="none")
 
 
 def draw(graph: StrategyGraph, out: str | Path, *, robot: bool = False) -> Path:

@@ -31,10 +31,10 @@ def test_robot_tree_colours_actuators_by_owner(walker):
     colours = tactic_colours(walker)
     assert len(set(colours.values())) == len(walker)
     assert "b_torso -> b_thigh" in source and "b_thigh -> b_leg" in source
-    # actuator 3 (thigh_left_joint) belongs to 'hips' and hangs off its body thigh_left
-    line = next(line for line in source.splitlines() if line.strip().startswith("a3 "))
-    assert "thigh_left_joint" in line and f'fillcolor="{colours["hips"]}"' in line
-    assert "b_thigh_left -> a3" in source
+    # actuator 3 (thigh_left_joint) belongs to 'hips' and sits in the table beside its body thigh_left
+    line = next(line for line in source.splitlines() if line.strip().startswith("acts_thigh_left "))
+    assert f'<TD BGCOLOR="{colours["hips"]}">thigh_left_joint [3] hips</TD>' in line
+    assert "b_thigh_left -> acts_thigh_left" in source
 
 
 def test_dot_file_output(walker, tmp_path):
