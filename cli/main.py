@@ -377,6 +377,7 @@ def plot(
     workspace: Annotated[Path, typer.Option(help="Workspace with results.db.")] = Path("workspace"),
     env: Annotated[list[str] | None, typer.Option(help="Envs to plot (default: all in the store).")] = None,
     out_dir: Annotated[Path | None, typer.Option(help="Where to write (default: WORKSPACE/plots).")] = None,
+    finished_only: Annotated[bool, typer.Option(help="Leave out runs still running or interrupted.")] = False,
 ) -> None:
     """Learning curves (mean and 95% bootstrap CI over seeds) and a table of returns, per env."""
     from bsn.report import load_curves, table
@@ -389,7 +390,7 @@ def plot(
     envs = env or sorted({r["env"] for r in db.runs()})
     target = out_dir or workspace / "plots"
     for name in envs:
-        curves = load_curves(db, name)
+        curves = load_curves(db, name, include_unfinished=not finished_only)
         if not curves.steps:
             err.print(f"{name}: no evaluations yet")
             continue
