@@ -1,5 +1,4 @@
 import json
-import shutil
 
 from typer.testing import CliRunner
 
@@ -46,8 +45,8 @@ def test_draw_bad_format(tmp_path):
 def test_demo_draws_the_papers_three_networks(tmp_path):
     result = runner.invoke(app, ["demo", "-o", str(tmp_path), "--specs-dir", str(SPECS), "--train-steps", "0"])
     assert result.exit_code == 0, result.output
-    expected = {"hopper_3p.png", "walker2d_5p.png", "humanoid_5p.png"} if shutil.which("dot") else set()
-    assert {p.name for p in tmp_path.iterdir()} >= expected
+    # scripts/setup.sh installs Graphviz, so the three diagrams must be there.
+    assert {p.name for p in tmp_path.iterdir()} >= {"hopper_3p.png", "walker2d_5p.png", "humanoid_5p.png"}
 
 
 def test_demo_trains_and_writes_a_learning_curve(tmp_path):
