@@ -1,5 +1,3 @@
-import shutil
-
 import pytest
 
 import bsn
@@ -47,7 +45,6 @@ def test_unsupported_format(walker, tmp_path):
         draw(walker, tmp_path / "w.jpg")
 
 
-@pytest.mark.skipif(shutil.which("dot") is None, reason="Graphviz dot not installed")
 def test_renders_png_with_real_dot(walker, tmp_path):
     out = draw(walker, tmp_path / "w.png", robot=True)
     data = out.read_bytes()
