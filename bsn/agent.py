@@ -28,6 +28,16 @@ def _adam(params, lr: float) -> torch.optim.Adam:
         return torch.optim.Adam(params, lr=lr)
 
 
+def _merge_alpha_optimizer(actor_opt: dict, alpha_opt: dict) -> dict:
+    """An actor-optimiser state with the old separate temperature optimiser as its second group."""
+    (actor_group,), (alpha_group,) = actor_opt["param_groups"], alpha_opt["param_groups"]
+    index = len(actor_group["params"])
+    state = dict(actor_opt["state"])
+    if 0 in alpha_opt["state"]:
+        state[index] = alpha_opt["state"][0]
+    return {"state": state, "param_groups": [actor_group, {**alpha_group, "params": [index]}]}
+
+
 class BSACAgent(nn.Module):
     def __init__(self, graph: StrategyGraph, obs_dim: int, policy: PolicySettings, cfg: TrainConfig):
         super().__init__()
@@ -46,10 +56,16 @@ class BSACAgent(nn.Module):
         n_alpha = len(dims) if per_node else 1
         init = cfg.init_alpha if cfg.alpha == "auto" else float(cfg.alpha)
         self.log_alpha = nn.Parameter(torch.full((n_alpha,), float(init)).log(), requires_grad=cfg.alpha == "auto")
-        self.actor_opt = _adam(self.actor.parameters(), cfg.actor_lr)
+        # The temperature is a second parameter group of the actor's optimiser: its loss reads the
+        # log-probs detached and the actor loss reads alpha detached, so one backward pass and one
+        # fused Adam step give both exactly the updates of two separate optimisers, at one call's cost.
+        groups = [{"params": list(self.actor.parameters()), "lr": cfg.actor_lr}]
+        if cfg.alpha == "auto":
+            groups.append({"params": [self.log_alpha], "lr": cfg.alpha_lr})
+        self.actor_opt = _adam(groups, cfg.actor_lr)
         critic_params = list(self.critic.parameters()) + (list(self.value.parameters()) if self.value else [])
         self.critic_opt = _adam(critic_params, cfg.critic_lr)
-        self.alpha_opt = _adam([self.log_alpha], cfg.alpha_lr) if cfg.alpha == "auto" else None
+        self.tunes_alpha = cfg.alpha == "auto"
 
     @property
     def alpha(self) -> torch.Tensor:
@@ -79,18 +95,14 @@ class BSACAgent(nn.Module):
         pi = self.actor(batch.obs)
         q_pi = self.critic(batch.obs, pi.action).min(0).values
         a_loss = losses.actor_loss(pi, q_pi, alpha, cfg.entropy)
+        # Temperature: its gradient reaches only log_alpha, so it shares the actor's backward and step.
+        t_loss = torch.zeros(())
+        if self.tunes_alpha:
+            t_loss = losses.temperature_loss(self.log_alpha, pi.node_log_prob, self.target_entropy)
         self.actor_opt.zero_grad(set_to_none=True)
-        a_loss.backward()
+        (a_loss + t_loss).backward()
         self.actor_opt.step()
         self.critic.requires_grad_(True)
-
-        # Temperature.
-        t_loss = torch.zeros(())
-        if self.alpha_opt is not None:
-            t_loss = losses.temperature_loss(self.log_alpha, pi.node_log_prob, self.target_entropy)
-            self.alpha_opt.zero_grad(set_to_none=True)
-            t_loss.backward()
-            self.alpha_opt.step()
 
         # Polyak averaging of the target networks.
         with torch.no_grad():
@@ -122,21 +134,19 @@ class BSACAgent(nn.Module):
 
     # -- checkpoints -------------------------------------------------------------
     def training_state(self) -> dict:
-        state = {
+        return {
             "modules": self.state_dict(),
             "actor_opt": self.actor_opt.state_dict(),
             "critic_opt": self.critic_opt.state_dict(),
         }
-        if self.alpha_opt is not None:
-            state["alpha_opt"] = self.alpha_opt.state_dict()
-        return state
 
     def load_training_state(self, state: dict) -> None:
         self.load_state_dict(state["modules"])
-        self.actor_opt.load_state_dict(state["actor_opt"])
+        actor_opt = state["actor_opt"]
+        if "alpha_opt" in state:  # checkpoints from before the temperature joined the actor's optimiser
+            actor_opt = _merge_alpha_optimizer(actor_opt, state["alpha_opt"])
+        self.actor_opt.load_state_dict(actor_opt)
         self.critic_opt.load_state_dict(state["critic_opt"])
-        if self.alpha_opt is not None:
-            self.alpha_opt.load_state_dict(state["alpha_opt"])
 
     def parameters_finite(self) -> bool:
         return all(bool(torch.isfinite(p).all()) for p in self.parameters())

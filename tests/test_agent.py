@@ -1,0 +1,107 @@
+"""The update step: the shared actor+temperature optimiser, old checkpoints, mixed precision."""
+
+import copy
+
+import pytest
+import torch
+
+import bsn
+from bsn import losses
+from bsn.agent import BSACAgent
+from bsn.buffer import Batch
+from conftest import SPECS
+
+OBS_DIM = 11
+
+
+def make_agent(spec_name: str = "hopper_3p", **train) -> BSACAgent:
+    spec = bsn.load_spec(SPECS / f"{spec_name}.yaml")
+    spec.policy.hidden = [32, 32]
+    spec.train.critic_hidden = [32, 32]
+    for key, value in train.items():
+        setattr(spec.train, key, value)
+    torch.manual_seed(0)
+    return BSACAgent(bsn.resolve(spec), OBS_DIM, spec.policy, spec.train)
+
+
+def batches(n: int, action_dim: int = 3, size: int = 64) -> list[Batch]:
+    g = torch.Generator().manual_seed(1)
+    return [
+        Batch(
+            torch.randn(size, OBS_DIM, generator=g),
+            torch.rand(size, action_dim, generator=g) * 2 - 1,
+            torch.randn(size, generator=g),
+            torch.randn(size, OBS_DIM, generator=g),
+            (torch.rand(size, generator=g) < 0.1).float(),
+        )
+        for _ in range(n)
+    ]
+
+
+def reference_update(agent: BSACAgent, actor_opt, alpha_opt, batch: Batch) -> None:
+    """The textbook SAC order with three optimisers: critic, then actor, then temperature."""
+    cfg, alpha = agent.cfg, agent.alpha
+    target = losses.q_target(batch, agent.actor, agent.critic_target, alpha, cfg.gamma, cfg.reward_scale, cfg.entropy)
+    q_loss, _ = losses.critic_loss(agent.critic, batch, target)
+    agent.critic_opt.zero_grad()
+    q_loss.backward()
+    agent.critic_opt.step()
+    agent.critic.requires_grad_(False)
+    pi = agent.actor(batch.obs)
+    a_loss = losses.actor_loss(pi, agent.critic(batch.obs, pi.action).min(0).values, alpha, cfg.entropy)
+    actor_opt.zero_grad()
+    a_loss.backward()
+    actor_opt.step()
+    agent.critic.requires_grad_(True)
+    t_loss = losses.temperature_loss(agent.log_alpha, pi.node_log_prob, agent.target_entropy)
+    alpha_opt.zero_grad()
+    t_loss.backward()
+    alpha_opt.step()
+    with torch.no_grad():
+        torch._foreach_lerp_(list(agent.critic_target.parameters()), list(agent.critic.parameters()), cfg.tau)
+
+
+@pytest.mark.parametrize("temperature", ["shared", "per_node"])
+def test_one_optimiser_for_actor_and_temperature_equals_two(temperature):
+    agent = make_agent(temperature=temperature, alpha_lr=1e-2)
+    ref = copy.deepcopy(agent)
+    ref.critic_opt = torch.optim.Adam(ref.critic.parameters(), lr=ref.cfg.critic_lr)
+    actor_opt = torch.optim.Adam(ref.actor.parameters(), lr=ref.cfg.actor_lr)
+    alpha_opt = torch.optim.Adam([ref.log_alpha], lr=ref.cfg.alpha_lr)
+    for batch in batches(5):
+        torch.manual_seed(7)
+        agent.update(batch)
+        torch.manual_seed(7)
+        reference_update(ref, actor_opt, alpha_opt, batch)
+    assert not torch.equal(agent.log_alpha, make_agent(temperature=temperature).log_alpha)  # alpha moved
+    for (name, p), q in zip(agent.named_parameters(), ref.parameters(), strict=True):
+        torch.testing.assert_close(p, q, rtol=1e-5, atol=1e-6, msg=name)
+
+
+def test_checkpoint_with_a_separate_temperature_optimiser_still_resumes():
+    agent = make_agent(alpha_lr=1e-2)
+    for batch in batches(3):
+        agent.update(batch)
+    state = copy.deepcopy(agent.training_state())  # as if read from disk: no tensors shared with `agent`
+    # The layout written before the temperature joined the actor's optimiser.
+    actor_state = state["actor_opt"]
+    n_actor = len(list(agent.actor.parameters()))
+    old = dict(state)
+    old["actor_opt"] = {
+        "state": {k: v for k, v in actor_state["state"].items() if k < n_actor},
+        "param_groups": [{**actor_state["param_groups"][0]}],
+    }
+    old["alpha_opt"] = {
+        "state": {0: actor_state["state"][n_actor]},
+        "param_groups": [{**actor_state["param_groups"][1], "params": [0]}],
+    }
+    restored = make_agent(alpha_lr=1e-2)
+    restored.load_training_state(old)
+    after = batches(2)
+    for batch in after:
+        torch.manual_seed(3)
+        agent.update(batch)
+        torch.manual_seed(3)
+        restored.update(batch)
+    for p, q in zip(agent.parameters(), restored.parameters(), strict=True):
+        assert torch.equal(p, q)
