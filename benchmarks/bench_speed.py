@@ -6,6 +6,7 @@
 Part 1: environment steps per second on Hopper-v5 after warm-up, one gradient update
 per step, batch 256, 256x256 networks, for bsn SAC (hopper_1p), bsn BSAC (hopper_3p)
 and SB3 SAC, with the same number of torch threads; prints the ratios to SB3.
+Each bsn row is repeated with `train.precision: bfloat16`.
 Part 2: time of one update for walker2d_5p (separate and shared trunks) against
 walker2d_1p, beside the ratio of their floating-point operations (counted by
 torch.utils.flop_counter on the same update).
@@ -29,7 +30,7 @@ SPECS = Path(__file__).resolve().parent.parent / "specs"
 WARMUP = 1_000  # random steps that fill the buffer before updates start
 
 
-def bsn_steps_per_second(spec_name: str, steps: int, tmp: Path) -> float:
+def bsn_steps_per_second(spec_name: str, steps: int, tmp: Path, precision: str = "float32") -> float:
     spec = bsn.load_spec(SPECS / f"{spec_name}.yaml")
     spec = bsn.trainer.apply_overrides(
         spec,
@@ -40,9 +41,12 @@ def bsn_steps_per_second(spec_name: str, steps: int, tmp: Path) -> float:
             "eval_every": 10**9,
             "checkpoint_every": 10**9,
             "log_every": 10**9,
+            "precision": precision,
         },
     )
-    trainer = Trainer(spec, tmp / spec_name, seed=0, total_steps=WARMUP + steps, threads=None, progress=False)
+    trainer = Trainer(
+        spec, tmp / f"{spec_name}_{precision}", seed=0, total_steps=WARMUP + steps, threads=None, progress=False
+    )
     for _ in range(WARMUP + 20):  # warm-up, plus a few updates so allocators settle
         trainer._env_step()
         trainer._learn()
@@ -84,12 +88,13 @@ def sb3_steps_per_second(steps: int) -> float:
     return (model.num_timesteps - clock.n0) / (time.perf_counter() - clock.t0)
 
 
-def update_cost(spec_name: str, trunk: str, iters: int) -> tuple[float, float]:
+def update_cost(spec_name: str, trunk: str, iters: int, precision: str = "float32") -> tuple[float, float]:
     """(seconds per update, FLOPs per update) for a spec on synthetic data."""
     from torch.utils.flop_counter import FlopCounterMode
 
     spec = bsn.load_spec(SPECS / f"{spec_name}.yaml")
     spec.policy.trunk = trunk
+    spec.train.precision = precision
     graph = bsn.resolve(spec)
     obs_dim = 17
     torch.manual_seed(0)
@@ -126,6 +131,7 @@ def main() -> None:
         rows = [("SB3 SAC", sb3)]
         for name in ("hopper_1p", "hopper_3p"):
             rows.append((f"bsn {name}", bsn_steps_per_second(name, args.steps, Path(tmp))))
+            rows.append((f"bsn {name}, bf16 matmuls", bsn_steps_per_second(name, args.steps, Path(tmp), "bfloat16")))
     print("\n| Hopper-v5, UTD 1, batch 256, 256x256 | steps/s | vs SB3 SAC |")
     print("|---|---:|---:|")
     for name, rate in rows:
@@ -135,11 +141,11 @@ def main() -> None:
     print("|---|---:|---:|---:|---:|")
     base_t, base_f = update_cost("walker2d_1p", "separate", args.updates)
     print(f"| walker2d_1p | {base_t * 1e3:.2f} | 1.00x | 1.00x | 1.00 |")
-    for trunk in ("separate", "shared"):
-        t, f = update_cost("walker2d_5p", trunk, args.updates)
+    for trunk, precision in (("separate", "float32"), ("shared", "float32"), ("separate", "bfloat16")):
+        t, f = update_cost("walker2d_5p", trunk, args.updates, precision)
+        label = f"walker2d_5p {trunk} trunk" + (", bf16 matmuls" if precision == "bfloat16" else "")
         print(
-            f"| walker2d_5p {trunk} trunk | {t * 1e3:.2f} | {t / base_t:.2f}x | {f / base_f:.2f}x "
-            f"| {(t / base_t) / (f / base_f):.2f} |"
+            f"| {label} | {t * 1e3:.2f} | {t / base_t:.2f}x | {f / base_f:.2f}x | {(t / base_t) / (f / base_f):.2f} |"
         )
 
 

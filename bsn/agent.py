@@ -17,6 +17,7 @@ from bsn.actor import FactorizedActor, build_actor
 from bsn.buffer import Batch
 from bsn.critics import QEnsemble, ValueNet
 from bsn.graph import StrategyGraph
+from bsn.networks import EnsembleMLP
 from bsn.spec import PolicySettings, TrainConfig
 
 
@@ -66,6 +67,10 @@ class BSACAgent(nn.Module):
         critic_params = list(self.critic.parameters()) + (list(self.value.parameters()) if self.value else [])
         self.critic_opt = _adam(critic_params, cfg.critic_lr)
         self.tunes_alpha = cfg.alpha == "auto"
+        if cfg.precision == "bfloat16":
+            for module in self.modules():
+                if isinstance(module, EnsembleMLP):
+                    module.compute_dtype = torch.bfloat16
 
     @property
     def alpha(self) -> torch.Tensor:

@@ -6,6 +6,11 @@ or observation and action for critics) plus an optional *per-member* input (a
 tactic's parents' actions, zero-padded to the widest member), so the shared part
 is one [B, in] x [in, n*h] matmul and the rest are baddbmm calls. Twin critics are
 n=2; the tactics of one topological level are n=len(level).
+
+`compute_dtype = torch.bfloat16` runs the hidden-to-hidden layers (the big
+square matmuls) in bf16 from float32 master weights, the usual mixed-precision
+recipe: the first layer (small fan-in) and the output layer (Q-values, means)
+stay float32, so what the losses see keeps float32 resolution.
 """
 
 from __future__ import annotations
@@ -51,6 +56,7 @@ class EnsembleMLP(nn.Module):
             self.weights.append(nn.Parameter(torch.empty(n, a, b)))
             self.biases.append(nn.Parameter(torch.empty(n, 1, b)))
         self.reset_parameters(fan_in)
+        self.compute_dtype = torch.float32  # not saved: a property of the process, not of the weights
 
     @torch.no_grad()
     def reset_parameters(self, fan_in: list[int] | None = None) -> None:
@@ -75,6 +81,12 @@ class EnsembleMLP(nn.Module):
         h = (shared @ self.w_shared).view(batch, self.n, -1).transpose(0, 1).contiguous() + self.b_in
         if self.w_member is not None and member is not None:
             h = h + torch.bmm(member, self.w_member)
-        for w, b in zip(self.weights, self.biases, strict=True):
-            h = torch.baddbmm(b, self.act(h), w)
+        n_layers = len(self.weights)
+        low = self.compute_dtype if self.compute_dtype != torch.float32 else None
+        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
+            h = self.act(h)
+            if low is not None and i < n_layers - 1:  # hidden -> hidden: the low-precision matmul
+                h = torch.baddbmm(b.to(low), h.to(low), w.to(low))
+            else:
+                h = torch.baddbmm(b, h.float(), w)
         return h

@@ -141,6 +141,12 @@ class TrainConfig(_Strict):
     critic_lr: float = Field(3e-4, gt=0)
     alpha_lr: float = Field(3e-4, gt=0)
     utd_ratio: PositiveInt = Field(1, description="Gradient updates per environment step.")
+    precision: Literal["float32", "bfloat16"] = Field(
+        "float32",
+        description="Precision of the hidden-to-hidden matrix products while training. 'bfloat16' runs them "
+        "on the CPU's bf16 matrix units; weights, optimiser state, input and output layers and losses stay "
+        "float32. Saved policies always evaluate and export in float32.",
+    )
     entropy: Literal["sum", "mean"] = Field(
         "sum",
         description="How node log-probs form the entropy term: 'sum' is the exact joint "

@@ -105,3 +105,25 @@ def test_checkpoint_with_a_separate_temperature_optimiser_still_resumes():
         restored.update(batch)
     for p, q in zip(agent.parameters(), restored.parameters(), strict=True):
         assert torch.equal(p, q)
+
+
+def test_bfloat16_matmuls_track_float32_and_keep_float32_weights():
+    fp32 = make_agent("walker2d_5p")
+    bf16 = make_agent("walker2d_5p", precision="bfloat16")
+    bf16.load_state_dict(fp32.state_dict())
+    obs = torch.randn(256, OBS_DIM, generator=torch.Generator().manual_seed(2))
+    noise = torch.randn(256, 6, generator=torch.Generator().manual_seed(3))
+    with torch.no_grad():
+        a32, a16 = fp32.actor(obs, noise=noise), bf16.actor(obs, noise=noise)
+        q32, q16 = fp32.critic(obs, a32.action), bf16.critic(obs, a32.action)
+    # bf16 keeps 8 mantissa bits: agreement to about 1e-2, and not bit-for-bit (the path is really taken).
+    assert not torch.equal(a32.log_prob, a16.log_prob)
+    torch.testing.assert_close(a16.action, a32.action, atol=2e-2, rtol=0)
+    torch.testing.assert_close(a16.log_prob, a32.log_prob, atol=0.1, rtol=2e-2)
+    torch.testing.assert_close(q16, q32, atol=2e-2, rtol=2e-2)
+    assert q16.dtype == a16.log_prob.dtype == torch.float32
+    for batch in batches(3, action_dim=6):
+        check, _ = bf16.update(batch)
+        assert torch.isfinite(check)
+    assert all(p.dtype == torch.float32 for p in bf16.state_dict().values() if p.is_floating_point())
+    assert all(v.dtype == torch.float32 for s in bf16.actor_opt.state.values() for v in s.values())

@@ -50,8 +50,9 @@ def test_demo_draws_the_papers_three_networks(tmp_path):
 
 
 def test_demo_trains_and_writes_a_learning_curve(tmp_path):
-    result = runner.invoke(app, ["demo", "-o", str(tmp_path), "--specs-dir", str(SPECS), "--train-steps", "300",
-                                 "--no-progress"])
+    result = runner.invoke(
+        app, ["demo", "-o", str(tmp_path), "--specs-dir", str(SPECS), "--train-steps", "300", "--no-progress"]
+    )
     assert result.exit_code == 0, result.output
     run = tmp_path / "hopper_3p_run"
     assert (run / "curve.png").is_file() and (run / "metrics.csv").is_file() and "evaluation returns" in result.stdout
