@@ -77,8 +77,10 @@ class EnsembleMLP(nn.Module):
     def forward(self, shared: torch.Tensor, member: torch.Tensor | None = None) -> torch.Tensor:
         """shared: [B, shared_in]; member: [n, B, member_in] or None."""
         batch = shared.shape[0]
-        # [B, n*h] -> [n, B, h]; contiguous so the batched matmuls and their backward take fast paths.
-        h = (shared @ self.w_shared).view(batch, self.n, -1).transpose(0, 1).contiguous() + self.b_in
+        # The first layer as one baddbmm straight into [n, B, h]: the stored [in, n*h] weight seen as
+        # [n, in, h], the shared input broadcast over members (no [B, n*h] -> [n, B, h] transpose copy).
+        w_first = self.w_shared.view(self.shared_in, self.n, -1).transpose(0, 1)
+        h = torch.baddbmm(self.b_in, shared.expand(self.n, batch, self.shared_in), w_first)
         if self.w_member is not None and member is not None:
             h = h + torch.bmm(member, self.w_member)
         n_layers = len(self.weights)
