@@ -50,15 +50,25 @@ class _Group:
     block_index: int  # which of FactorizedActor.blocks evaluates this group
 
 
-def squashed_log_prob(pre_tanh: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
-    """Per-dimension log-density of tanh(pre_tanh), with pre_tanh ~ N(mean, std).
+def squashed_log_prob(pre_tanh: torch.Tensor, eps: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
+    """Per-dimension log-density of tanh(pre_tanh), with pre_tanh = mean + std * eps ~ N(mean, std).
 
-    log N(x) - log(1 - tanh(x)^2), the Jacobian written as 2(log 2 - x - softplus(-2x)) for stability.
+    log N(x) - log(1 - tanh(x)^2). The standardised value (x - mean) / std is eps itself, so the
+    Gaussian part needs no division (its gradient is the same: eps does not depend on the weights).
+    The Jacobian is written as 2(log 2 - x - softplus(-2x)) for stability.
     """
-    z = (pre_tanh - mean) * torch.exp(-log_std)
-    gaussian = -0.5 * z * z - log_std - HALF_LOG_2PI
+    gaussian = -0.5 * eps * eps - log_std - HALF_LOG_2PI
     log_det = 2.0 * (LOG_2 - pre_tanh - nn.functional.softplus(-2.0 * pre_tanh))
     return gaussian - log_det
+
+
+@dataclass
+class _LogProbBucket:
+    """Groups whose outputs have the same padded width: their log-probs are one computation."""
+
+    groups: list[int]  # positions in FactorizedActor._flat_groups
+    mask: torch.Tensor | None  # [G, 1, out_max], None when no group has padding
+    log_half_range: torch.Tensor  # [G, 1, out_max]
 
 
 class FactorizedActor(nn.Module):
@@ -107,6 +117,24 @@ class FactorizedActor(nn.Module):
             for (layers, act), names in by_shape.items():
                 level_groups.append(self._make_group(names, order_row, context_dim, layers, act))
             self._groups.append(level_groups)
+        # Log-probs are computed after sampling, once per output width rather than once per group:
+        # for a chain such as hip -> knee -> ankle that is one computation instead of three.
+        self._flat_groups = [g for level in self._groups for g in level]
+        buckets: dict[int, list[int]] = {}
+        for i, group in enumerate(self._flat_groups):
+            buckets.setdefault(group.out_max, []).append(i)
+        self._buckets = []
+        for members in buckets.values():
+            groups = [self._flat_groups[i] for i in members]
+            mask = torch.cat([g.mask for g in groups])
+            self._buckets.append(
+                _LogProbBucket(
+                    members, None if bool(mask.all()) else mask, torch.cat([g.log_half_range for g in groups])
+                )
+            )
+        # Row r of the concatenated bucket results is tactic bucket_rows[r]; node_lp wants graph order.
+        bucket_rows = torch.cat([self._flat_groups[i].rows for b in self._buckets for i in b.groups])
+        self._lp_order = torch.argsort(bucket_rows)
 
     def _make_group(self, names, order_row, context_dim, layers, act) -> _Group:
         graph = self.graph
@@ -166,7 +194,7 @@ class FactorizedActor(nn.Module):
         batch = obs.shape[0]
         context = self._context(obs)
         actions = obs.new_zeros(batch, self.action_dim)
-        node_lp = obs.new_zeros(len(self.graph), batch) if with_log_prob else None
+        samples = []  # (pre-tanh, eps, log_std) of each group, in _flat_groups order
         for level_groups in self._groups:
             updates = []
             for group in level_groups:
@@ -182,16 +210,26 @@ class FactorizedActor(nn.Module):
                         flat = flat.index_copy(1, group.out_index, noise[:, group.act_index])
                         eps = flat.view(batch, mean.shape[0], group.out_max).transpose(0, 1)
                     pre = mean + torch.exp(log_std) * eps
+                    samples.append((pre, eps, log_std))
                 squashed = torch.tanh(pre)
-                values = squashed.transpose(0, 1).reshape(batch, -1)[:, group.out_index]
-                updates.append((group, values, pre, mean, log_std))
+                updates.append((group, squashed.transpose(0, 1).reshape(batch, -1)[:, group.out_index]))
             # A level's tactics only read earlier levels, so write all of its actions at once.
-            for group, values, pre, mean, log_std in updates:
+            for group, values in updates:
                 actions = actions.index_copy(1, group.act_index, values)
-                if with_log_prob:
-                    per_dim = (squashed_log_prob(pre, mean, log_std) - group.log_half_range) * group.mask
-                    node_lp = node_lp.index_copy(0, group.rows, per_dim.sum(-1))
-        return actions, node_lp
+        return actions, self._node_log_probs(samples) if with_log_prob else None
+
+    def _node_log_probs(self, samples: list) -> torch.Tensor:
+        """[m, B] log-density of each tactic's env-unit action, one computation per output width."""
+        per_bucket = []
+        for bucket in self._buckets:
+            parts = [samples[i] for i in bucket.groups]
+            pre, eps, log_std = (torch.cat(t) if len(parts) > 1 else t[0] for t in zip(*parts, strict=True))
+            per_dim = squashed_log_prob(pre, eps, log_std) - bucket.log_half_range
+            if bucket.mask is not None:
+                per_dim = per_dim * bucket.mask
+            per_bucket.append(per_dim.sum(-1))
+        lp = torch.cat(per_bucket) if len(per_bucket) > 1 else per_bucket[0]
+        return lp[self._lp_order]
 
     def forward(self, obs: torch.Tensor, noise: torch.Tensor | None = None) -> ActorOutput:
         """A reparameterised sample, with joint and per-tactic log-probs."""
