@@ -5,7 +5,8 @@
 
 Part 1: environment steps per second on Hopper-v5 after warm-up, one gradient update
 per step, batch 256, 256x256 networks, for bsn SAC (hopper_1p), bsn BSAC (hopper_3p)
-and SB3 SAC, with the same number of torch threads; prints the ratios to SB3.
+and SB3 SAC, with the same number of torch threads, advanced in interleaved rounds of
+--chunk steps (the median round counts); prints the ratios to SB3.
 Each bsn row is repeated with `train.precision: bfloat16`.
 Part 2: time of one update for walker2d_5p (separate and shared trunks) against
 walker2d_1p, beside the ratio of their floating-point operations (counted by
@@ -30,95 +31,100 @@ SPECS = Path(__file__).resolve().parent.parent / "specs"
 WARMUP = 1_000  # random steps that fill the buffer before updates start
 
 
-def bsn_steps_per_second(spec_name: str, steps: int, tmp: Path, precision: str = "float32") -> float:
-    spec = bsn.load_spec(SPECS / f"{spec_name}.yaml")
-    spec = bsn.trainer.apply_overrides(
-        spec,
-        {
+class BsnRunner:
+    """A bsn Trainer stepped in chunks: env step, then its gradient update."""
+
+    def __init__(self, spec_name: str, tmp: Path, precision: str = "float32"):
+        spec = bsn.load_spec(SPECS / f"{spec_name}.yaml")
+        overrides = {
             "random_steps": WARMUP,
             "learning_starts": WARMUP,
-            "total_steps": WARMUP + steps,
             "eval_every": 10**9,
             "checkpoint_every": 10**9,
             "log_every": 10**9,
             "precision": precision,
-        },
-    )
-    trainer = Trainer(
-        spec, tmp / f"{spec_name}_{precision}", seed=0, total_steps=WARMUP + steps, threads=None, progress=False
-    )
-    for _ in range(WARMUP + 20):  # warm-up, plus a few updates so allocators settle
-        trainer._env_step()
-        trainer._learn()
-    start, done = time.perf_counter(), trainer.step
-    while trainer.step < WARMUP + steps:
-        trainer._env_step()
-        trainer._learn()
-    return (trainer.step - done) / (time.perf_counter() - start)
+        }
+        spec = bsn.trainer.apply_overrides(spec, overrides)
+        run_dir = tmp / f"{spec_name}_{precision}"
+        self.trainer = Trainer(spec, run_dir, seed=0, total_steps=10**9, threads=None, progress=False)
+        self.run(WARMUP + 20)  # fill the buffer, plus a few updates so allocators settle
+
+    def run(self, steps: int) -> None:
+        for _ in range(steps):
+            self.trainer._env_step()
+            self.trainer._learn()
 
 
-def sb3_steps_per_second(steps: int) -> float:
-    import gymnasium as gym
-    from stable_baselines3 import SAC
-    from stable_baselines3.common.callbacks import BaseCallback
+class Sb3Runner:
+    """SB3 SAC with bsn's network sizes, batch and UTD, advanced by repeated learn() calls."""
 
-    class Clock(BaseCallback):
-        def __init__(self):
-            super().__init__()
-            self.t0 = self.n0 = None
+    def __init__(self):
+        import gymnasium as gym
+        from stable_baselines3 import SAC
 
-        def _on_step(self) -> bool:
-            if self.num_timesteps == WARMUP + 20:
-                self.t0, self.n0 = time.perf_counter(), self.num_timesteps
-            return True
-
-    clock = Clock()
-    model = SAC(
-        "MlpPolicy",
-        gym.make("Hopper-v5"),
-        learning_starts=WARMUP,
-        batch_size=256,
-        train_freq=1,
-        gradient_steps=1,
-        seed=0,
-        device="cpu",
-        policy_kwargs={"net_arch": [256, 256]},
-    )
-    model.learn(WARMUP + 20 + steps, callback=clock)
-    return (model.num_timesteps - clock.n0) / (time.perf_counter() - clock.t0)
-
-
-def update_cost(spec_name: str, trunk: str, iters: int, precision: str = "float32") -> tuple[float, float]:
-    """(seconds per update, FLOPs per update) for a spec on synthetic data."""
-    from torch.utils.flop_counter import FlopCounterMode
-
-    spec = bsn.load_spec(SPECS / f"{spec_name}.yaml")
-    spec.policy.trunk = trunk
-    spec.train.precision = precision
-    graph = bsn.resolve(spec)
-    obs_dim = 17
-    torch.manual_seed(0)
-    agent = BSACAgent(graph, obs_dim, spec.policy, spec.train)
-    buffer = ReplayBuffer(4096, obs_dim, graph.action_dim)
-    for _ in range(4096):
-        buffer.add(
-            np.random.randn(obs_dim), np.random.uniform(-1, 1, graph.action_dim), 1.0, np.random.randn(obs_dim), False
+        self.model = SAC(
+            "MlpPolicy",
+            gym.make("Hopper-v5"),
+            learning_starts=WARMUP,
+            batch_size=256,
+            train_freq=1,
+            gradient_steps=1,
+            seed=0,
+            device="cpu",
+            policy_kwargs={"net_arch": [256, 256]},
         )
-    batches = [buffer.sample(256) for _ in range(iters)]
-    for b in batches[:10]:
-        agent.update(b)
-    counter = FlopCounterMode(display=False)
-    with counter:
-        agent.update(batches[0])
-    start = time.perf_counter()
-    for b in batches:
-        agent.update(b)
-    return (time.perf_counter() - start) / iters, float(counter.get_total_flops())
+        self.run(WARMUP + 20)
+
+    def run(self, steps: int) -> None:
+        self.model.learn(steps, reset_num_timesteps=False)
+
+
+def steps_per_second(runners: dict[str, object], steps: int, chunk: int) -> dict[str, float]:
+    """Median rate (steps, or updates, per second) over interleaved chunks: every runner advances `chunk` steps per round, so a
+    slow spell of the machine hits all of them alike instead of whichever ran at that moment."""
+    rates: dict[str, list[float]] = {name: [] for name in runners}
+    for _ in range(max(1, steps // chunk)):
+        for name, runner in runners.items():
+            start = time.perf_counter()
+            runner.run(chunk)
+            rates[name].append(chunk / (time.perf_counter() - start))
+    return {name: float(np.median(r)) for name, r in rates.items()}
+
+
+class UpdateRunner:
+    """One agent's update step on synthetic batches, with its FLOPs counted once."""
+
+    def __init__(self, spec_name: str, trunk: str, precision: str = "float32", obs_dim: int = 17):
+        from torch.utils.flop_counter import FlopCounterMode
+
+        spec = bsn.load_spec(SPECS / f"{spec_name}.yaml")
+        spec.policy.trunk = trunk
+        spec.train.precision = precision
+        graph = bsn.resolve(spec)
+        torch.manual_seed(0)
+        self.agent = BSACAgent(graph, obs_dim, spec.policy, spec.train)
+        buffer = ReplayBuffer(4096, obs_dim, graph.action_dim)
+        for _ in range(4096):
+            obs, next_obs = np.random.randn(obs_dim), np.random.randn(obs_dim)
+            buffer.add(obs, np.random.uniform(-1, 1, graph.action_dim), 1.0, next_obs, False)
+        self.batches = [buffer.sample(256) for _ in range(64)]
+        self.done = 0
+        self.run(10)
+        counter = FlopCounterMode(display=False)
+        with counter:
+            self.run(1)
+        self.flops = float(counter.get_total_flops())
+
+    def run(self, updates: int) -> None:
+        for _ in range(updates):
+            self.agent.update(self.batches[self.done % len(self.batches)])
+            self.done += 1
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--steps", type=int, default=1500, help="timed environment steps per configuration")
+    parser.add_argument("--chunk", type=int, default=250, help="steps per configuration per interleaved round")
     parser.add_argument("--updates", type=int, default=300, help="timed updates per configuration in part 2")
     parser.add_argument("--threads", type=int, default=2)
     args = parser.parse_args()
@@ -127,23 +133,27 @@ def main() -> None:
 
     print(f"torch {torch.__version__}, {args.threads} threads, {args.steps} timed steps after {WARMUP} warm-up")
     with tempfile.TemporaryDirectory() as tmp:
-        sb3 = sb3_steps_per_second(args.steps)
-        rows = [("SB3 SAC", sb3)]
+        runners = {"SB3 SAC": Sb3Runner()}
         for name in ("hopper_1p", "hopper_3p"):
-            rows.append((f"bsn {name}", bsn_steps_per_second(name, args.steps, Path(tmp))))
-            rows.append((f"bsn {name}, bf16 matmuls", bsn_steps_per_second(name, args.steps, Path(tmp), "bfloat16")))
+            runners[f"bsn {name}"] = BsnRunner(name, Path(tmp))
+            runners[f"bsn {name}, bf16 matmuls"] = BsnRunner(name, Path(tmp), "bfloat16")
+        rates = steps_per_second(runners, args.steps, args.chunk)
+    sb3 = rates["SB3 SAC"]
     print("\n| Hopper-v5, UTD 1, batch 256, 256x256 | steps/s | vs SB3 SAC |")
     print("|---|---:|---:|")
-    for name, rate in rows:
+    for name, rate in rates.items():
         print(f"| {name} | {rate:.0f} | {rate / sb3:.2f}x |")
 
     print("\n| update cost (walker2d, batch 256) | ms/update | time vs 1P | FLOPs vs 1P | time ratio / FLOP ratio |")
     print("|---|---:|---:|---:|---:|")
-    base_t, base_f = update_cost("walker2d_1p", "separate", args.updates)
-    print(f"| walker2d_1p | {base_t * 1e3:.2f} | 1.00x | 1.00x | 1.00 |")
+    updaters = {"walker2d_1p": UpdateRunner("walker2d_1p", "separate")}
     for trunk, precision in (("separate", "float32"), ("shared", "float32"), ("separate", "bfloat16")):
-        t, f = update_cost("walker2d_5p", trunk, args.updates, precision)
         label = f"walker2d_5p {trunk} trunk" + (", bf16 matmuls" if precision == "bfloat16" else "")
+        updaters[label] = UpdateRunner("walker2d_5p", trunk, precision)
+    per_second = steps_per_second(updaters, args.updates, max(1, args.updates // 6))
+    base_t, base_f = 1 / per_second["walker2d_1p"], updaters["walker2d_1p"].flops
+    for label, rate in per_second.items():
+        t, f = 1 / rate, updaters[label].flops
         print(
             f"| {label} | {t * 1e3:.2f} | {t / base_t:.2f}x | {f / base_f:.2f}x | {(t / base_t) / (f / base_f):.2f} |"
         )
