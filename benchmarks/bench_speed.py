@@ -11,6 +11,7 @@ Each bsn row is repeated with `train.precision: bfloat16`.
 Part 2: time of one update for walker2d_5p (separate and shared trunks) against
 walker2d_1p, beside the ratio of their floating-point operations (counted by
 torch.utils.flop_counter on the same update).
+Part 3: float32 against bfloat16 matmuls at 1024x1024, where the matmuls dominate.
 """
 
 from __future__ import annotations
@@ -94,12 +95,16 @@ def steps_per_second(runners: dict[str, object], steps: int, chunk: int) -> dict
 class UpdateRunner:
     """One agent's update step on synthetic batches, with its FLOPs counted once."""
 
-    def __init__(self, spec_name: str, trunk: str, precision: str = "float32", obs_dim: int = 17):
+    def __init__(
+        self, spec_name: str, trunk: str, precision: str = "float32", obs_dim: int = 17, hidden: int | None = None
+    ):
         from torch.utils.flop_counter import FlopCounterMode
 
         spec = bsn.load_spec(SPECS / f"{spec_name}.yaml")
         spec.policy.trunk = trunk
         spec.train.precision = precision
+        if hidden:
+            spec.policy.hidden = spec.train.critic_hidden = [hidden, hidden]
         graph = bsn.resolve(spec)
         torch.manual_seed(0)
         self.agent = BSACAgent(graph, obs_dim, spec.policy, spec.train)
@@ -157,6 +162,13 @@ def main() -> None:
         print(
             f"| {label} | {t * 1e3:.2f} | {t / base_t:.2f}x | {f / base_f:.2f}x | {(t / base_t) / (f / base_f):.2f} |"
         )
+
+    print("\n| update time, walker2d_1p with 1024x1024 networks | ms/update | vs float32 |")
+    print("|---|---:|---:|")
+    wide = {p: UpdateRunner("walker2d_1p", "separate", p, hidden=1024) for p in ("float32", "bfloat16")}
+    wide_rate = steps_per_second(wide, max(6, args.updates // 10), max(1, args.updates // 60))
+    for precision, rate in wide_rate.items():
+        print(f"| {precision} | {1e3 / rate:.1f} | {wide_rate['float32'] / rate:.2f}x |")
 
 
 if __name__ == "__main__":
