@@ -91,6 +91,7 @@ class FactorizedActor(nn.Module):
         self.graph = graph
         self.obs_dim, self.action_dim = obs_dim, graph.action_dim
         self.log_std_min, self.log_std_max = log_std_min, log_std_max
+        self.register_buffer("_log_std_centre", torch.tensor(0.5 * (log_std_min + log_std_max)), persistent=False)
         self.register_buffer("centre", torch.as_tensor((high + low) / 2, dtype=torch.float32))
         self.register_buffer("half_range", torch.as_tensor((high - low) / 2, dtype=torch.float32))
         self.trunk = trunk
@@ -179,13 +180,13 @@ class FactorizedActor(nn.Module):
 
     def _dist_params(self, block: EnsembleMLP, group: _Group, context, actions):
         """Mean and log-std [G, B, out_max] of one group given the actions so far [B, A]."""
-        member = None
-        if block.member_in:
-            padded = torch.cat([actions, actions.new_zeros(actions.shape[0], 1)], dim=1)
-            member = padded[:, group.cond_index].transpose(0, 1)  # [G, B, c_max]
+        # `actions` [B, A + 1] ends in a zero column, which padded conditioning inputs point at.
+        member = actions[:, group.cond_index].transpose(0, 1) if block.member_in else None  # [G, B, c_max]
         out = block(context, member)
-        mean, raw = out[..., : group.out_max], out[..., group.out_max :]
-        log_std = self.log_std_min + 0.5 * (self.log_std_max - self.log_std_min) * (torch.tanh(raw) + 1)
+        mean, raw = out.view(*out.shape[:-1], 2, group.out_max).unbind(-2)
+        # log_std_min + (max - min) * (tanh(raw) + 1) / 2, written as two operations.
+        half_width = 0.5 * (self.log_std_max - self.log_std_min)
+        log_std = torch.add(self._log_std_centre, torch.tanh(raw), alpha=half_width)
         return mean, log_std
 
     def _run(self, obs: torch.Tensor, deterministic: bool, with_log_prob: bool, noise: torch.Tensor | None = None):
@@ -193,7 +194,7 @@ class FactorizedActor(nn.Module):
         sampler's draws, so another implementation can be compared sample for sample."""
         batch = obs.shape[0]
         context = self._context(obs)
-        actions = obs.new_zeros(batch, self.action_dim)
+        actions = obs.new_zeros(batch, self.action_dim + 1)  # + the zero column padding points at
         samples = []  # (pre-tanh, eps, log_std) of each group, in _flat_groups order
         for level_groups in self._groups:
             updates = []
@@ -209,14 +210,14 @@ class FactorizedActor(nn.Module):
                         flat = noise.new_zeros(batch, mean.shape[0] * group.out_max)
                         flat = flat.index_copy(1, group.out_index, noise[:, group.act_index])
                         eps = flat.view(batch, mean.shape[0], group.out_max).transpose(0, 1)
-                    pre = mean + torch.exp(log_std) * eps
+                    pre = torch.addcmul(mean, torch.exp(log_std), eps)
                     samples.append((pre, eps, log_std))
                 squashed = torch.tanh(pre)
                 updates.append((group, squashed.transpose(0, 1).reshape(batch, -1)[:, group.out_index]))
             # A level's tactics only read earlier levels, so write all of its actions at once.
             for group, values in updates:
                 actions = actions.index_copy(1, group.act_index, values)
-        return actions, self._node_log_probs(samples) if with_log_prob else None
+        return actions[:, : self.action_dim], self._node_log_probs(samples) if with_log_prob else None
 
     def _node_log_probs(self, samples: list) -> torch.Tensor:
         """[m, B] log-density of each tactic's env-unit action, one computation per output width."""
