@@ -3,7 +3,9 @@
 Curves: x = environment steps; per algorithm the mean over seeds and a 95% percentile
 bootstrap confidence band (2,000 resamples of the seeds, fixed RNG seed). Tables: at
 fixed budgets, the mean, the interquartile mean (IQM: mean of the middle 50% of seeds,
-as in rliable) and the bootstrap CI of the mean.
+as in rliable) and the bootstrap CI of the mean; and the same statistics of each seed's
+average over its evaluations in the last 20% of the common budget, which one unlucky
+evaluation moves far less than a single point.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import numpy as np
 from bsn.results import ResultsDB
 
 TABLE_STEPS = (100_000, 300_000, 1_000_000)
+LATE_FRACTION = 0.2  # the "last 20%" column averages evaluations after 80% of the budget
 
 
 @dataclass
@@ -101,19 +104,22 @@ def table(curves: Curves, budgets: tuple[int, ...] = TABLE_STEPS) -> str:
     finals = [int(s[-1]) for s in curves.steps.values() if len(s)]
     final = min(finals) if finals else 0
     columns = [b for b in budgets if b <= final] + ([final] if final and final not in budgets else [])
-    lines = [
-        f"| {curves.env} | seeds | " + " | ".join(f"{b:,} steps: mean [95% CI] (IQM)" for b in columns) + " |",
-        "|---|---:|" + "---:|" * len(columns),
-    ]
+    late_from = int((1 - LATE_FRACTION) * final)
+    headers = [f"{b:,} steps: mean [95% CI] (IQM)" for b in columns]
+    if final:
+        headers.append(f"average of evaluations in ({late_from:,}, {final:,}]: mean [95% CI] (IQM)")
+    lines = [f"| {curves.env} | seeds | " + " | ".join(headers) + " |", "|---|---:|" + "---:|" * len(headers)]
     for algo in sorted(curves.steps):
-        cells = []
-        for b in columns:
-            i = _at(curves.steps[algo], b)
-            if i is None:
-                cells.append("-")
-                continue
-            vals = curves.returns[algo][:, i]
-            low, high = bootstrap_ci(vals[:, None])
-            cells.append(f"{vals.mean():.0f} [{float(low[0]):.0f}, {float(high[0]):.0f}] ({iqm(vals):.0f})")
-        lines.append(f"| {algo} | {curves.returns[algo].shape[0]} | " + " | ".join(cells) + " |")
+        steps, returns = curves.steps[algo], curves.returns[algo]
+        per_seed = [returns[:, i] if (i := _at(steps, b)) is not None else None for b in columns]
+        if final:
+            late = (steps > late_from) & (steps <= final)
+            per_seed.append(returns[:, late].mean(1) if late.any() else None)
+        cells = ["-" if vals is None else _summary(vals) for vals in per_seed]
+        lines.append(f"| {algo} | {returns.shape[0]} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _summary(per_seed: np.ndarray) -> str:
+    low, high = bootstrap_ci(per_seed[:, None])
+    return f"{per_seed.mean():.0f} [{float(low[0]):.0f}, {float(high[0]):.0f}] ({iqm(per_seed):.0f})"

@@ -76,3 +76,15 @@ def test_curves_and_table(tmp_path):
     text = table(curves)
     assert "100,000 steps" in text and "300,000 steps" in text
     assert "| a | 3 | 201 [" in text and "(201)" in text
+    # Last 20% of 300k: only the 300k evaluation is after 240k; seeds give 400, 401, 402.
+    assert "evaluations in (240,000, 300,000]" in text
+    assert text.splitlines()[2].endswith("| 401 [400, 402] (401) |")
+
+
+def test_late_average_uses_every_evaluation_after_80_percent():
+    steps = np.arange(1, 11) * 10_000  # 10k .. 100k
+    returns = np.array([np.arange(1, 11) * 100.0, np.arange(1, 11) * 100.0 + 50])  # two seeds
+    text = table(Curves("E", {"a": steps}, {"a": returns}))
+    # (80k, 100k] holds 90k and 100k: seed 0 averages 950, seed 1 1,000; their mean is 975.
+    assert "evaluations in (80,000, 100,000]" in text
+    assert text.splitlines()[2].endswith("| 975 [950, 1000] (975) |")
