@@ -1,8 +1,18 @@
 """Stable-Baselines3 reference algorithms with rl-baselines3-zoo's MuJoCo hyperparameters,
-evaluated by bsn's own evaluation code (same protocol as bsn runs)."""
+evaluated by bsn's own evaluation code (same protocol as bsn runs).
+
+Runs checkpoint every `checkpoint_every` steps (at an evaluation) into RUN/sb3_checkpoint/:
+SB3's own model zip, the replay buffer (off-policy algorithms; a reloaded SAC without it
+relearns from nothing) and the VecNormalize statistics (PPO). An interrupted run resumes
+from there. SB3 saves neither its RNG states nor the env's, so a resumed run continues
+the same training but not bit for bit, and the episode under way is restarted. These
+files are SB3's cloudpickle format: load only workspaces you wrote.
+"""
 
 from __future__ import annotations
 
+import os
+import shutil
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -40,10 +50,19 @@ ZOO: dict[str, dict] = {
 }
 
 
-def make_model(algo: str, env_id: str, seed: int, hyperparams: dict | None = None):
-    """An SB3 model on a fresh env; returns (model, normaliser or None)."""
-    import gymnasium as gym
+CHECKPOINT = "sb3_checkpoint"
+CHECKPOINT_EVERY = 20_000
+
+
+def _sb3_class(algo: str):
     import stable_baselines3 as sb3
+
+    return {"sac": sb3.SAC, "td3": sb3.TD3, "ddpg": sb3.DDPG, "ppo": sb3.PPO}[algo]
+
+
+def make_model(algo: str, env_id: str, seed: int, hyperparams: dict | None = None, resume_from: Path | None = None):
+    """An SB3 model on a fresh env, or the one checkpointed in `resume_from`; returns (model, normaliser or None)."""
+    import gymnasium as gym
     import torch
     from stable_baselines3.common.noise import NormalActionNoise
     from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
@@ -57,14 +76,49 @@ def make_model(algo: str, env_id: str, seed: int, hyperparams: dict | None = Non
     env = DummyVecEnv([lambda: gym.make(env_id)])
     env.seed(seed)
     norm = None
+    if resume_from is not None:
+        if normalize:
+            env = norm = VecNormalize.load(str(resume_from / "vecnormalize.pkl"), env)
+        model = _sb3_class(algo).load(resume_from / "model.zip", env=env, device="cpu")
+        if (resume_from / "replay_buffer.pkl").exists():
+            model.load_replay_buffer(resume_from / "replay_buffer.pkl")
+        return model, norm
     if normalize:
         env = norm = VecNormalize(env, gamma=params.get("gamma", 0.99))
     if noise_std is not None:
         n = env.action_space.shape[0]
         params["action_noise"] = NormalActionNoise(np.zeros(n), noise_std * np.ones(n))
-    cls = {"sac": sb3.SAC, "td3": sb3.TD3, "ddpg": sb3.DDPG, "ppo": sb3.PPO}[algo]
-    model = cls("MlpPolicy", env, seed=seed, device="cpu", policy_kwargs=policy_kwargs or None, verbose=0, **params)
+    model = _sb3_class(algo)(
+        "MlpPolicy", env, seed=seed, device="cpu", policy_kwargs=policy_kwargs or None, verbose=0, **params
+    )
     return model, norm
+
+
+def save_checkpoint(model, norm, run_dir: Path, step: int) -> None:
+    """Write RUN/sb3_checkpoint/ whole or not at all: fill a temporary folder, then swap it in."""
+    final, tmp, old = (run_dir / name for name in (CHECKPOINT, f"{CHECKPOINT}.tmp", f"{CHECKPOINT}.old"))
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    model.save(tmp / "model.zip")
+    if getattr(model, "replay_buffer", None) is not None:
+        model.save_replay_buffer(tmp / "replay_buffer.pkl")
+    if norm is not None:
+        norm.save(str(tmp / "vecnormalize.pkl"))
+    (tmp / "step.txt").write_text(f"{step}\n")  # written last: marks the folder complete
+    shutil.rmtree(old, ignore_errors=True)
+    if final.exists():
+        os.replace(final, old)
+    os.replace(tmp, final)
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def latest_checkpoint(run_dir: Path) -> tuple[Path, int] | None:
+    """(folder, step) of the newest complete checkpoint, if any (the .old one if a swap was cut short)."""
+    for name in (CHECKPOINT, f"{CHECKPOINT}.old"):
+        marker = run_dir / name / "step.txt"
+        if marker.exists():
+            return marker.parent, int(marker.read_text())
+    return None
 
 
 def train_sb3(
@@ -77,15 +131,29 @@ def train_sb3(
     eval_episodes: int,
     eval_seed: int,
     on_eval: Callable[[dict], None] | None = None,
+    checkpoint_every: int = CHECKPOINT_EVERY,
+    resume: bool = False,
 ) -> list[dict]:
-    """Train one SB3 baseline; evaluate it every `eval_every` steps with bsn.evaluation.evaluate."""
+    """Train one SB3 baseline; evaluate it every `eval_every` steps with bsn.evaluation.evaluate.
+
+    With `resume`, continue from the run's latest checkpoint (evaluations logged after it are
+    dropped, the caller drops them from its store); without one, start afresh.
+    """
     import gymnasium as gym
     from stable_baselines3.common.callbacks import BaseCallback
 
     run_dir.mkdir(parents=True, exist_ok=True)
-    model, norm = make_model(algo, env_id, seed)
-    eval_env = gym.make(env_id)
+    found = latest_checkpoint(run_dir) if resume else None
+    if found is None:  # a fresh start: nothing of an earlier attempt may leak into this one
+        (run_dir / EVALUATIONS).unlink(missing_ok=True)
+        for name in (CHECKPOINT, f"{CHECKPOINT}.old"):
+            shutil.rmtree(run_dir / name, ignore_errors=True)
     log = CsvLog(run_dir / EVALUATIONS)
+    if found is not None:
+        log.truncate_after(found[1])
+    model, norm = make_model(algo, env_id, seed, resume_from=found[0] if found else None)
+    last_saved = found[1] if found else 0
+    eval_env = gym.make(env_id)
     records: list[dict] = []
 
     def policy(obs: np.ndarray) -> np.ndarray:
@@ -110,14 +178,21 @@ def train_sb3(
 
     class EvalEvery(BaseCallback):
         def _on_step(self) -> bool:
+            nonlocal last_saved
             if self.num_timesteps % eval_every == 0 or self.num_timesteps == steps:
                 run_eval(self.num_timesteps)
+                if self.num_timesteps - last_saved >= checkpoint_every and self.num_timesteps < steps:
+                    save_checkpoint(model, norm, run_dir, self.num_timesteps)
+                    last_saved = self.num_timesteps
             return self.num_timesteps < steps  # PPO would otherwise finish its rollout past the budget
 
     start = time.perf_counter()
-    model.learn(total_timesteps=steps, callback=EvalEvery())
+    # learn() counts on from a loaded model's num_timesteps when not told to reset it.
+    model.learn(total_timesteps=steps - model.num_timesteps, callback=EvalEvery(), reset_num_timesteps=found is None)
     if not records or records[-1]["step"] != model.num_timesteps:
         run_eval(model.num_timesteps)
     eval_env.close()
+    for name in (CHECKPOINT, f"{CHECKPOINT}.old"):  # finished runs are never resumed; ~100 MB each
+        shutil.rmtree(run_dir / name, ignore_errors=True)
     (run_dir / "wall_s.txt").write_text(f"{time.perf_counter() - start:.1f}\n")
     return records

@@ -1,7 +1,8 @@
 """`bsn compare`: bsn specs and SB3 baselines on the same env, budget, seeds and evaluation.
 
 Runs are identified by env/algo/seed/steps. Rerunning skips finished runs, resumes
-interrupted bsn runs exactly from their checkpoints and restarts interrupted SB3 runs.
+interrupted bsn runs exactly from their checkpoints and interrupted SB3 runs from theirs
+(SB3's own save format, not bit-exact: see bsn.baselines).
 Every evaluation lands in the workspace's SQLite store as it happens.
 """
 
@@ -15,6 +16,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
+from bsn.baselines import CHECKPOINT_EVERY
 from bsn.evaluation import EVAL_SEED_OFFSET
 from bsn.results import ResultsDB
 from bsn.run_dir import package_versions
@@ -69,6 +71,7 @@ def plan(
     eval_episodes: int,
     workspace: Path,
     threads: int,
+    sb3_checkpoint_every: int = CHECKPOINT_EVERY,
 ) -> list[dict]:
     """One picklable job per (algorithm, seed)."""
     import bsn
@@ -97,6 +100,7 @@ def plan(
                     "spec_hash": hashes.get(algo.label),
                     "workspace": str(workspace),
                     "threads": threads,
+                    "sb3_checkpoint_every": sb3_checkpoint_every,
                     "run_dir": str(workspace / "runs" / env / algo.label / f"seed{seed}-{steps}"),
                 }
             )
@@ -156,11 +160,10 @@ def run_job(job: dict) -> dict:
                 )
             status = "finished" if result.status == "finished" else "interrupted"
         else:
-            from bsn.baselines import train_sb3
+            from bsn.baselines import latest_checkpoint, train_sb3
 
-            db.clear_evals_after(run_id, -1)  # SB3 runs restart from scratch
-            if (run_dir / "evaluations.csv").exists():
-                (run_dir / "evaluations.csv").unlink()
+            found = latest_checkpoint(run_dir)
+            db.clear_evals_after(run_id, found[1] if found else -1)  # no checkpoint: start from scratch
             train_sb3(
                 job["sb3"],
                 job["env"],
@@ -171,6 +174,8 @@ def run_job(job: dict) -> dict:
                 job["eval_episodes"],
                 job["seed"] + EVAL_SEED_OFFSET,
                 on_eval=record,
+                checkpoint_every=job["sb3_checkpoint_every"],
+                resume=found is not None,
             )
             status = "finished"
     except KeyboardInterrupt:
@@ -195,6 +200,7 @@ def compare(
     workers: int = 1,
     ray_address: str | None = None,
     use_ray: bool = False,
+    sb3_checkpoint_every: int = CHECKPOINT_EVERY,
     log: Callable[[str], None] = print,
 ) -> list[dict]:
     """Run every (algorithm, seed) job; returns their outcomes."""
@@ -202,7 +208,7 @@ def compare(
     ResultsDB(workspace / "results.db")  # create it before workers race to
     cores = os.cpu_count() or 1
     threads = max(1, cores // max(1, workers))
-    jobs = plan(env, algos, seeds, steps, eval_every, eval_episodes, workspace, threads)
+    jobs = plan(env, algos, seeds, steps, eval_every, eval_episodes, workspace, threads, sb3_checkpoint_every)
     log(f"{len(jobs)} runs ({len(algos)} algorithms x {len(seeds)} seeds, {steps} steps each) -> {workspace}")
     outcomes = []
     if use_ray:

@@ -5,6 +5,7 @@ from typer.testing import CliRunner
 
 from bsn.compare import CompareError, compare, parse_algos
 from bsn.results import ResultsDB
+from bsn.run_dir import read_csv
 from bsn_cli.main import app
 from conftest import TINY_HOPPER
 
@@ -118,3 +119,53 @@ def test_ray_local_instance(write_spec, tmp_path):
     finally:
         ray.shutdown()
     assert sorted(o["status"] for o in outcomes) == ["finished", "finished"]
+
+
+def test_interrupted_sb3_run_resumes_from_its_checkpoint(tmp_path, monkeypatch):
+    import bsn.baselines as baselines
+
+    # A small replay buffer keeps the checkpoint small; everything else is the zoo's SAC.
+    monkeypatch.setitem(baselines.ZOO, "sac", {**baselines.ZOO["sac"], "buffer_size": 2_000, "learning_starts": 100})
+    evaluated, interrupt_at = [], [3]
+    real_evaluate = baselines.evaluate
+
+    def evaluate(*args, **kw):
+        evaluated.append(len(evaluated))
+        if len(evaluated) == interrupt_at[0]:  # the 3rd: the evaluation at step 300, after the checkpoint at 200
+            raise KeyboardInterrupt
+        return real_evaluate(*args, **kw)
+
+    monkeypatch.setattr(baselines, "evaluate", evaluate)
+    kw = dict(eval_every=100, eval_episodes=1, workspace=tmp_path / "ws", sb3_checkpoint_every=200, log=lambda *_: None)
+    with pytest.raises(KeyboardInterrupt):
+        compare("Hopper-v5", parse_algos("sb3-sac"), [0], 400, **kw)
+    db = ResultsDB(tmp_path / "ws" / "results.db")
+    run = db.run("Hopper-v5/sb3-sac/seed0/400")
+    assert run["status"] == "interrupted"
+    run_dir = tmp_path / "ws" / "runs" / "Hopper-v5" / "sb3-sac" / "seed0-400"
+    ckpt, step = baselines.latest_checkpoint(run_dir)
+    assert step == 200 and (ckpt / "replay_buffer.pkl").exists()
+
+    evaluated.clear()
+    interrupt_at[0] = None
+    outcome = compare("Hopper-v5", parse_algos("sb3-sac"), [0], 400, **kw)
+    assert outcome[0]["status"] == "finished"
+    assert len(evaluated) == 2  # only 300 and 400 were evaluated again: training went on from 200
+    assert [e["step"] for e in db.evals(run["id"])] == [100, 200, 300, 400]
+    assert [r["step"] for r in read_csv(run_dir / "evaluations.csv")] == ["100", "200", "300", "400"]
+    assert baselines.latest_checkpoint(run_dir) is None  # finished runs drop their checkpoint
+
+
+def test_sb3_checkpoint_restores_model_buffer_and_step(tmp_path):
+    from bsn.baselines import latest_checkpoint, make_model, save_checkpoint
+
+    params = {"learning_starts": 50, "buffer_size": 1_000}
+    model, norm = make_model("sac", "Hopper-v5", 0, params)
+    model.learn(120)
+    save_checkpoint(model, norm, tmp_path, model.num_timesteps)
+    folder, step = latest_checkpoint(tmp_path)
+    loaded, _ = make_model("sac", "Hopper-v5", 0, params, resume_from=folder)
+    assert step == loaded.num_timesteps == 120
+    assert loaded.replay_buffer.size() == model.replay_buffer.size() == 120
+    for a, b in zip(model.policy.state_dict().values(), loaded.policy.state_dict().values(), strict=True):
+        assert (a == b).all()
