@@ -93,6 +93,41 @@ def plot(curves: Curves, out_stem: Path) -> list[Path]:
     return written
 
 
+def plot_seeds(curves: Curves, out_stem: Path) -> Path:
+    """One panel per algorithm with every seed's curve and their mean: what a band over three
+    seeds hides (a seed stuck on a plateau, single evaluations that swing by hundreds)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    algos = [a for a in sorted(curves.steps) if len(curves.steps[a])]
+    cols = min(3, len(algos))
+    rows = -(-len(algos) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(3.6 * cols, 2.6 * rows), dpi=110, sharex=True, sharey=True)
+    axes = np.atleast_1d(axes).ravel()
+    for ax, algo in zip(axes, algos, strict=False):
+        x, y = curves.steps[algo], curves.returns[algo]
+        for seed_curve in y:
+            ax.plot(x, seed_curve, lw=0.9, alpha=0.7)
+        ax.plot(x, y.mean(0), color="black", lw=1.8)  # the mean
+        ax.set_title(f"{algo} ({y.shape[0]} seeds)", fontsize=9)
+        ax.grid(alpha=0.3)
+    for ax in axes[len(algos) :]:
+        ax.axis("off")
+    for ax in axes[(rows - 1) * cols :]:
+        ax.set_xlabel("environment steps")
+    for ax in axes[::cols]:
+        ax.set_ylabel("eval return")
+    fig.suptitle(f"{curves.env}: every seed", fontsize=10)
+    fig.tight_layout()
+    path = Path(f"{out_stem}_seeds.png")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
 def _at(steps: np.ndarray, budget: int) -> int | None:
     """Index of the last evaluation at or before `budget`."""
     where = np.nonzero(steps <= budget)[0]

@@ -379,8 +379,9 @@ def plot(
     out_dir: Annotated[Path | None, typer.Option(help="Where to write (default: WORKSPACE/plots).")] = None,
     finished_only: Annotated[bool, typer.Option(help="Leave out runs still running or interrupted.")] = False,
 ) -> None:
-    """Learning curves (mean and 95% bootstrap CI over seeds) and a table of returns, per env."""
-    from bsn.report import load_curves, table
+    """Learning curves (mean and 95% bootstrap CI over seeds; every seed in ENV_seeds.png) and a
+    table of returns, per env."""
+    from bsn.report import load_curves, plot_seeds, table
     from bsn.report import plot as plot_curves
     from bsn.results import ResultsDB
 
@@ -394,7 +395,7 @@ def plot(
         if not curves.steps:
             err.print(f"{name}: no evaluations yet")
             continue
-        written = plot_curves(curves, target / f"{name}")
+        written = [*plot_curves(curves, target / f"{name}"), plot_seeds(curves, target / f"{name}")]
         text = table(curves)
         (target / f"{name}.md").write_text(text)
         out.print(text, markup=False)

@@ -98,6 +98,7 @@ def test_cli_compare_runs_and_plot(write_spec, tmp_path):
     plotted = runner.invoke(app, ["plot", "--workspace", str(ws)])
     assert plotted.exit_code == 0, plotted.output
     assert (ws / "plots" / "Hopper-v5.png").stat().st_size > 5000 and (ws / "plots" / "Hopper-v5.svg").exists()
+    assert (ws / "plots" / "Hopper-v5_seeds.png").stat().st_size > 5000
     assert "| bsac | 2 |" in (ws / "plots" / "Hopper-v5.md").read_text()
 
 
