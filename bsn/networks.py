@@ -3,9 +3,10 @@
 `EnsembleMLP` holds `n` MLPs with the same layer sizes as stacked weights. Its
 first layer takes a *shared* input (the same for every member: the observation,
 or observation and action for critics) plus an optional *per-member* input (a
-tactic's parents' actions, zero-padded to the widest member), so the shared part
-is one [B, in] x [in, n*h] matmul and the rest are baddbmm calls. Twin critics are
-n=2; the tactics of one topological level are n=len(level).
+tactic's parents' actions, zero-padded to the widest member). The shared weight is
+stored as one [in, n*h] matrix (the layout codegen and checkpoints rely on) and
+applied as a baddbmm over the members; every later layer is a baddbmm too. Twin
+critics are n=2; the tactics of one topological level are n=len(level).
 
 `compute_dtype = torch.bfloat16` runs the hidden-to-hidden layers (the big
 square matmuls) in bf16 from float32 master weights, the usual mixed-precision
