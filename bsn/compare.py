@@ -11,6 +11,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import threading
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -188,6 +189,26 @@ def run_job(job: dict) -> dict:
     return {"key": key, "status": status}
 
 
+def _report_progress(db_path: Path, keys: list[str], since: float, every: float, log, stop: threading.Event) -> None:
+    """Every `every` seconds, one line on the runs of this sweep that are under way."""
+    db = ResultsDB(db_path)
+    while not stop.wait(every):
+        parts = []
+        for key in keys:
+            run = db.run(key)
+            if run is None or run["status"] != "running" or run["updated"] < since:
+                continue  # not started by this sweep (a stale 'running' row from a killed one)
+            evals = db.evals(run["id"])
+            where = (
+                f"{evals[-1]['step']:,}/{run['steps']:,} steps, last eval {evals[-1]['mean']:.0f}"
+                if evals
+                else "started"
+            )
+            parts.append(f"{run['algo']} seed {run['seed']}: {where}")
+        if parts:
+            log("running: " + "; ".join(parts))
+
+
 def compare(
     env: str,
     algos: list[Algo],
@@ -201,15 +222,29 @@ def compare(
     ray_address: str | None = None,
     use_ray: bool = False,
     sb3_checkpoint_every: int = CHECKPOINT_EVERY,
+    progress_every: float = 300.0,
     log: Callable[[str], None] = print,
 ) -> list[dict]:
-    """Run every (algorithm, seed) job; returns their outcomes."""
+    """Run every (algorithm, seed) job; returns their outcomes. Every `progress_every` seconds
+    (0: never) a line says how far the runs under way have got."""
     workspace = Path(workspace)
     ResultsDB(workspace / "results.db")  # create it before workers race to
     cores = os.cpu_count() or 1
     threads = max(1, cores // max(1, workers))
     jobs = plan(env, algos, seeds, steps, eval_every, eval_episodes, workspace, threads, sb3_checkpoint_every)
     log(f"{len(jobs)} runs ({len(algos)} algorithms x {len(seeds)} seeds, {steps} steps each) -> {workspace}")
+    stop = threading.Event()
+    if progress_every > 0:
+        keys = [run_key(j["env"], j["label"], j["seed"], j["steps"]) for j in jobs]
+        args = (workspace / "results.db", keys, time.time(), progress_every, log, stop)
+        threading.Thread(target=_report_progress, args=args, daemon=True).start()
+    try:
+        return _run_jobs(jobs, workers, use_ray, ray_address, threads, log)
+    finally:
+        stop.set()
+
+
+def _run_jobs(jobs: list[dict], workers: int, use_ray: bool, ray_address: str | None, threads: int, log) -> list[dict]:
     outcomes = []
     if use_ray:
         import ray

@@ -312,6 +312,9 @@ def compare(
     ray_address: Annotated[
         str | None, typer.Option(help="Ray cluster address (default: start a local instance).")
     ] = None,
+    progress_every: Annotated[
+        float, typer.Option(help="Seconds between lines on how far the runs under way are (0: none).")
+    ] = 300.0,
 ) -> None:
     """Run bsn specs and SB3 baselines on the same env, budget, seeds and evaluation protocol."""
     from bsn.compare import CompareError, parse_algos
@@ -329,6 +332,7 @@ def compare(
             workers=workers,
             use_ray=ray or ray_address is not None,
             ray_address=ray_address,
+            progress_every=progress_every,
             log=out.print,
         )
     failed = [o for o in outcomes if o["status"] == "failed"]

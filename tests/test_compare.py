@@ -170,3 +170,23 @@ def test_sb3_checkpoint_restores_model_buffer_and_step(tmp_path):
     assert loaded.replay_buffer.size() == model.replay_buffer.size() == 120
     for a, b in zip(model.policy.state_dict().values(), loaded.policy.state_dict().values(), strict=True):
         assert (a == b).all()
+
+
+def test_progress_lines_while_runs_are_under_way(write_spec, tmp_path):
+    spec = write_spec(TINY)
+    lines = []
+    compare(
+        "Hopper-v5",
+        parse_algos(f"bsac:{spec}"),
+        [0],
+        300,
+        eval_every=100,
+        eval_episodes=1,
+        workspace=tmp_path / "ws",
+        progress_every=0.05,
+        log=lines.append,
+    )
+    progress = [line for line in lines if line.startswith("running: ")]
+    assert progress and all("bsac seed 0: " in line for line in progress)
+    assert any("/300 steps, last eval " in line for line in progress)
+    assert lines[-1].endswith("finished")  # the reporter stops with the sweep
