@@ -55,18 +55,18 @@ class BSACAgent(nn.Module):
         per_node = cfg.temperature == "per_node"
         self.register_buffer("target_entropy", -cfg.target_entropy_scale * (dims if per_node else dims.sum().view(1)))
         n_alpha = len(dims) if per_node else 1
-        init = cfg.init_alpha if cfg.alpha == "auto" else float(cfg.alpha)
-        self.log_alpha = nn.Parameter(torch.full((n_alpha,), float(init)).log(), requires_grad=cfg.alpha == "auto")
+        self.tunes_alpha = cfg.alpha == "auto"
+        init = cfg.init_alpha if self.tunes_alpha else float(cfg.alpha)
+        self.log_alpha = nn.Parameter(torch.full((n_alpha,), float(init)).log(), requires_grad=self.tunes_alpha)
         # The temperature is a second parameter group of the actor's optimiser: its loss reads the
         # log-probs detached and the actor loss reads alpha detached, so one backward pass and one
         # fused Adam step give both exactly the updates of two separate optimisers, at one call's cost.
         groups = [{"params": list(self.actor.parameters()), "lr": cfg.actor_lr}]
-        if cfg.alpha == "auto":
+        if self.tunes_alpha:
             groups.append({"params": [self.log_alpha], "lr": cfg.alpha_lr})
         self.actor_opt = _adam(groups, cfg.actor_lr)
         critic_params = list(self.critic.parameters()) + (list(self.value.parameters()) if self.value else [])
         self.critic_opt = _adam(critic_params, cfg.critic_lr)
-        self.tunes_alpha = cfg.alpha == "auto"
         if cfg.precision == "bfloat16":
             for module in self.modules():
                 if isinstance(module, EnsembleMLP):

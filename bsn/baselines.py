@@ -132,18 +132,18 @@ def train_sb3(
     eval_seed: int,
     on_eval: Callable[[dict], None] | None = None,
     checkpoint_every: int = CHECKPOINT_EVERY,
-    resume: bool = False,
+    resume_from: tuple[Path, int] | None = None,
 ) -> list[dict]:
     """Train one SB3 baseline; evaluate it every `eval_every` steps with bsn.evaluation.evaluate.
 
-    With `resume`, continue from the run's latest checkpoint (evaluations logged after it are
-    dropped, the caller drops them from its store); without one, start afresh.
+    `resume_from` (the `latest_checkpoint` of the run) continues from that checkpoint, dropping the
+    evaluations logged after it (the caller drops them from its store); None starts afresh.
     """
     import gymnasium as gym
     from stable_baselines3.common.callbacks import BaseCallback
 
     run_dir.mkdir(parents=True, exist_ok=True)
-    found = latest_checkpoint(run_dir) if resume else None
+    found = resume_from
     if found is None:  # a fresh start: nothing of an earlier attempt may leak into this one
         (run_dir / EVALUATIONS).unlink(missing_ok=True)
         for name in (CHECKPOINT, f"{CHECKPOINT}.old"):

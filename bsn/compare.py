@@ -176,7 +176,7 @@ def run_job(job: dict) -> dict:
                 job["seed"] + EVAL_SEED_OFFSET,
                 on_eval=record,
                 checkpoint_every=job["sb3_checkpoint_every"],
-                resume=found is not None,
+                resume_from=found,
             )
             status = "finished"
     except KeyboardInterrupt:
