@@ -7,10 +7,11 @@ Part 1: environment steps per second on Hopper-v5 after warm-up, one gradient up
 per step, batch 256, 256x256 networks, for bsn SAC (hopper_1p), bsn BSAC (hopper_3p)
 and SB3 SAC, with the same number of torch threads, advanced in interleaved rounds of
 --chunk steps (the median round counts); prints the ratios to SB3.
-Each bsn row is repeated with `train.precision: bfloat16`.
+Each bsn row is repeated with `train.compile: true` (torch.compile of the losses; its one-off
+compilation happens before timing) and with `train.precision: bfloat16`.
 Part 2: time of one update for walker2d_5p (separate and shared trunks) against
 walker2d_1p, beside the ratio of their floating-point operations (counted by
-torch.utils.flop_counter on the same update).
+torch.utils.flop_counter on the same update, eagerly), in eager and compiled mode.
 Part 3: float32 against bfloat16 matmuls at 1024x1024, where the matmuls dominate.
 """
 
@@ -35,7 +36,7 @@ WARMUP = 1_000  # random steps that fill the buffer before updates start
 class BsnRunner:
     """A bsn Trainer stepped in chunks: env step, then its gradient update."""
 
-    def __init__(self, spec_name: str, tmp: Path, precision: str = "float32"):
+    def __init__(self, spec_name: str, tmp: Path, precision: str = "float32", compile: bool = False):
         spec = bsn.load_spec(SPECS / f"{spec_name}.yaml")
         overrides = {
             "random_steps": WARMUP,
@@ -44,9 +45,10 @@ class BsnRunner:
             "checkpoint_every": 10**9,
             "log_every": 10**9,
             "precision": precision,
+            "compile": compile,
         }
         spec = bsn.trainer.apply_overrides(spec, overrides)
-        run_dir = tmp / f"{spec_name}_{precision}"
+        run_dir = tmp / f"{spec_name}_{precision}_{'compiled' if compile else 'eager'}"
         self.trainer = Trainer(spec, run_dir, seed=0, total_steps=10**9, threads=None, progress=False)
         self.run(WARMUP + 20)  # fill the buffer, plus a few updates so allocators settle
 
@@ -96,13 +98,20 @@ class UpdateRunner:
     """One agent's update step on synthetic batches, with its FLOPs counted once."""
 
     def __init__(
-        self, spec_name: str, trunk: str, precision: str = "float32", obs_dim: int = 17, hidden: int | None = None
+        self,
+        spec_name: str,
+        trunk: str,
+        precision: str = "float32",
+        obs_dim: int = 17,
+        hidden: int | None = None,
+        compile: bool = False,
     ):
         from torch.utils.flop_counter import FlopCounterMode
 
         spec = bsn.load_spec(SPECS / f"{spec_name}.yaml")
         spec.policy.trunk = trunk
         spec.train.precision = precision
+        spec.train.compile = compile
         if hidden:
             spec.policy.hidden = spec.train.critic_hidden = [hidden, hidden]
         graph = bsn.resolve(spec)
@@ -115,10 +124,12 @@ class UpdateRunner:
         self.batches = [buffer.sample(256) for _ in range(64)]
         self.done = 0
         self.run(10)
-        counter = FlopCounterMode(display=False)
-        with counter:
-            self.run(1)
-        self.flops = float(counter.get_total_flops())
+        self.flops = None  # compiled kernels bypass the counter: the eager twin's count applies
+        if not compile:
+            counter = FlopCounterMode(display=False)
+            with counter:
+                self.run(1)
+            self.flops = float(counter.get_total_flops())
 
     def run(self, updates: int) -> None:
         for _ in range(updates):
@@ -141,6 +152,7 @@ def main() -> None:
         runners = {"SB3 SAC": Sb3Runner()}
         for name in ("hopper_1p", "hopper_3p"):
             runners[f"bsn {name}"] = BsnRunner(name, Path(tmp))
+            runners[f"bsn {name}, compiled"] = BsnRunner(name, Path(tmp), compile=True)
             runners[f"bsn {name}, bf16 matmuls"] = BsnRunner(name, Path(tmp), "bfloat16")
         rates = steps_per_second(runners, args.steps, args.chunk)
     sb3 = rates["SB3 SAC"]
@@ -149,16 +161,23 @@ def main() -> None:
     for name, rate in rates.items():
         print(f"| {name} | {rate:.0f} | {rate / sb3:.2f}x |")
 
-    print("\n| update cost (walker2d, batch 256) | ms/update | time vs 1P | FLOPs vs 1P | time ratio / FLOP ratio |")
+    print("\n| update cost (walker2d, batch 256) | ms/update | time vs 1P (same mode) | FLOPs vs 1P | time ratio / FLOP ratio |")
     print("|---|---:|---:|---:|---:|")
-    updaters = {"walker2d_1p": UpdateRunner("walker2d_1p", "separate")}
-    for trunk, precision in (("separate", "float32"), ("shared", "float32"), ("separate", "bfloat16")):
-        label = f"walker2d_5p {trunk} trunk" + (", bf16 matmuls" if precision == "bfloat16" else "")
-        updaters[label] = UpdateRunner("walker2d_5p", trunk, precision)
+    updaters, flops, base = {}, {}, {}
+    for mode in ("", ", compiled"):
+        compiled = bool(mode)
+        updaters[f"walker2d_1p{mode}"] = UpdateRunner("walker2d_1p", "separate", compile=compiled)
+        for trunk in ("separate", "shared"):
+            updaters[f"walker2d_5p {trunk} trunk{mode}"] = UpdateRunner("walker2d_5p", trunk, compile=compiled)
+    updaters["walker2d_5p separate trunk, bf16 matmuls"] = UpdateRunner("walker2d_5p", "separate", "bfloat16")
+    for label, runner in updaters.items():  # FLOPs and the 1P row each row is compared with
+        compiled = label.endswith(", compiled")
+        flops[label] = runner.flops or updaters[label.removesuffix(", compiled")].flops
+        base[label] = "walker2d_1p, compiled" if compiled else "walker2d_1p"
     per_second = steps_per_second(updaters, args.updates, max(1, args.updates // 6))
-    base_t, base_f = 1 / per_second["walker2d_1p"], updaters["walker2d_1p"].flops
     for label, rate in per_second.items():
-        t, f = 1 / rate, updaters[label].flops
+        t, f = 1 / rate, flops[label]
+        base_t, base_f = 1 / per_second[base[label]], flops[base[label]]
         print(
             f"| {label} | {t * 1e3:.2f} | {t / base_t:.2f}x | {f / base_f:.2f}x | {(t / base_t) / (f / base_f):.2f} |"
         )

@@ -71,15 +71,23 @@ class BSACAgent(nn.Module):
             for module in self.modules():
                 if isinstance(module, EnsembleMLP):
                     module.compute_dtype = torch.bfloat16
+        self._critic_losses, self._actor_losses = self._critic_losses_eager, self._actor_losses_eager
+        if cfg.compile:
+            # Draw the actor's noise with aten's generator so compiled and eager runs sample alike
+            # (and checkpoints' RNG states mean the same thing in both).
+            import torch._inductor.config as inductor_config
+
+            inductor_config.fallback_random = True
+            self._critic_losses = torch.compile(self._critic_losses_eager)
+            self._actor_losses = torch.compile(self._actor_losses_eager)
 
     @property
     def alpha(self) -> torch.Tensor:
         return self.log_alpha.detach().exp()
 
-    def update(self, batch: Batch, want_metrics: bool = False) -> tuple[torch.Tensor, dict[str, float]]:
-        """One gradient step on critics, actor and temperature. Returns (sum of losses, metrics)."""
-        cfg, alpha = self.cfg, self.alpha
-        # Critics (and V for the paper preset).
+    def _critic_losses_eager(self, batch: Batch, alpha: torch.Tensor):
+        """(loss to minimise, Q loss, V loss, Q(s, a)) for the critics (and V for the paper preset)."""
+        cfg = self.cfg
         if self.value is None:
             target = losses.q_target(
                 batch, self.actor, self.critic_target, alpha, cfg.gamma, cfg.reward_scale, cfg.entropy
@@ -87,23 +95,33 @@ class BSACAgent(nn.Module):
         else:
             target = losses.v_target_q_target(batch, self.value_target, cfg.gamma, cfg.reward_scale)
         q_loss, q = losses.critic_loss(self.critic, batch, target)
-        total_critic = q_loss
+        v_loss = torch.zeros(())
         if self.value is not None:
             v_loss = losses.value_loss(self.value, self.critic, self.actor, batch.obs, alpha, cfg.entropy)
-            total_critic = q_loss + v_loss
+        return q_loss + v_loss, q_loss, v_loss, q
+
+    def _actor_losses_eager(self, obs: torch.Tensor, alpha: torch.Tensor):
+        """(actor loss, temperature loss, joint log-prob, node log-probs) on a fresh reparameterised sample."""
+        pi = self.actor(obs)
+        q_pi = self.critic(obs, pi.action).min(0).values
+        a_loss = losses.actor_loss(pi, q_pi, alpha, self.cfg.entropy)
+        # Temperature: its gradient reaches only log_alpha, so it shares the actor's backward and step.
+        t_loss = torch.zeros(())
+        if self.tunes_alpha:
+            t_loss = losses.temperature_loss(self.log_alpha, pi.node_log_prob, self.target_entropy)
+        return a_loss, t_loss, pi.log_prob, pi.node_log_prob
+
+    def update(self, batch: Batch, want_metrics: bool = False) -> tuple[torch.Tensor, dict[str, float]]:
+        """One gradient step on critics, actor and temperature. Returns (sum of losses, metrics)."""
+        cfg, alpha = self.cfg, self.alpha
+        total_critic, q_loss, v_loss, q = self._critic_losses(batch, alpha)
         self.critic_opt.zero_grad(set_to_none=True)
         total_critic.backward()
         self.critic_opt.step()
 
         # Actor: gradients flow from every tactic's log-prob and from Q into parents via children.
         self.critic.requires_grad_(False)
-        pi = self.actor(batch.obs)
-        q_pi = self.critic(batch.obs, pi.action).min(0).values
-        a_loss = losses.actor_loss(pi, q_pi, alpha, cfg.entropy)
-        # Temperature: its gradient reaches only log_alpha, so it shares the actor's backward and step.
-        t_loss = torch.zeros(())
-        if self.tunes_alpha:
-            t_loss = losses.temperature_loss(self.log_alpha, pi.node_log_prob, self.target_entropy)
+        a_loss, t_loss, log_prob, node_log_prob = self._actor_losses(batch.obs, alpha)
         self.actor_opt.zero_grad(set_to_none=True)
         (a_loss + t_loss).backward()
         self.actor_opt.step()
@@ -124,12 +142,12 @@ class BSACAgent(nn.Module):
             "losses/actor": a_loss.item(),
             "losses/temperature": t_loss.item(),
             "charts/q_mean": q.mean().item(),
-            "charts/log_prob": pi.log_prob.mean().item(),
+            "charts/log_prob": log_prob.mean().item(),
             "charts/alpha": self.alpha.mean().item(),
         }
         if self.value is not None:
             metrics["losses/value"] = v_loss.item()
-        node_lp = pi.node_log_prob.detach().mean(1)
+        node_lp = node_log_prob.detach().mean(1)
         alphas = self.alpha.expand(node_lp.shape[0])
         for i, name in enumerate(self.actor.graph.order):
             metrics[f"tactic/{name}/log_prob"] = node_lp[i].item()

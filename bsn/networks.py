@@ -86,10 +86,32 @@ class EnsembleMLP(nn.Module):
             h = h + torch.bmm(member, self.w_member)
         n_layers = len(self.weights)
         low = self.compute_dtype if self.compute_dtype != torch.float32 else None
+        act = _ReluSavingOutput.apply if self.act is nn.functional.relu and torch.compiler.is_compiling() else self.act
         for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
-            h = self.act(h)
+            h = act(h)
             if low is not None and i < n_layers - 1:  # hidden -> hidden: the low-precision matmul
                 h = torch.baddbmm(b.to(low), h.to(low), w.to(low))
             else:
                 h = torch.baddbmm(b, h.float(), w)
         return h
+
+
+class _ReluSavingOutput(torch.autograd.Function):
+    """ReLU whose backward reads its float output, for torch.compile.
+
+    With the built-in relu, Inductor's partitioner saves the `out <= 0` mask as a bool tensor, and
+    the C++ it emits for vectorised bool stores runs as a scalar loop on this toolchain (~0.7 ms per
+    [2, 256, 256] activation, against ~15 us for the arithmetic). Multiplying by sign(out) keeps
+    everything float and vectorised; the gradient is the same (0 where out is 0, 1 elsewhere).
+    """
+
+    @staticmethod
+    def forward(ctx, x: torch.Tensor) -> torch.Tensor:
+        out = torch.relu(x)
+        ctx.save_for_backward(out)
+        return out
+
+    @staticmethod
+    def backward(ctx, grad: torch.Tensor) -> torch.Tensor:
+        (out,) = ctx.saved_tensors
+        return grad * torch.sign(out)

@@ -147,6 +147,12 @@ class TrainConfig(_Strict):
         "on the CPU's bf16 matrix units; weights, optimiser state, input and output layers and losses stay "
         "float32. Saved policies always evaluate and export in float32.",
     )
+    compile: bool = Field(
+        False,
+        description="Compile the update's losses (forward and backward) with torch.compile: ~10-25% faster "
+        "updates after a one-off compilation of 10-30 s at the first update. Same arithmetic and random "
+        "draws as eager mode, up to float rounding.",
+    )
     entropy: Literal["sum", "mean"] = Field(
         "sum",
         description="How node log-probs form the entropy term: 'sum' is the exact joint "

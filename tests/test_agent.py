@@ -127,3 +127,23 @@ def test_bfloat16_matmuls_track_float32_and_keep_float32_weights():
         assert torch.isfinite(check)
     assert all(p.dtype == torch.float32 for p in bf16.state_dict().values() if p.is_floating_point())
     assert all(v.dtype == torch.float32 for s in bf16.actor_opt.state.values() for v in s.values())
+
+
+def test_compiled_update_equals_eager():
+    """train.compile runs the same arithmetic and the same random draws (a branching BSN: two levels of
+    several tactics each, so the compiled graph holds batched levels and parent conditioning)."""
+    spec_name, action_dim = "walker2d_5p", 6
+    eager = make_agent(spec_name, alpha_lr=1e-2)
+    compiled = make_agent(spec_name, alpha_lr=1e-2, compile=True)
+    compiled.load_state_dict(eager.state_dict())
+    for batch in batches(3, action_dim=action_dim):
+        torch.manual_seed(5)
+        check_e, metrics_e = eager.update(batch, want_metrics=True)
+        torch.manual_seed(5)
+        check_c, metrics_c = compiled.update(batch, want_metrics=True)
+        torch.testing.assert_close(check_c, check_e, rtol=1e-4, atol=1e-5)
+        assert metrics_c.keys() == metrics_e.keys()
+    assert compiled._critic_losses is not compiled._critic_losses_eager  # the compiled path really ran
+    for (name, p), q in zip(compiled.named_parameters(), eager.parameters(), strict=True):
+        torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-5, msg=name)
+    assert not torch.equal(eager.log_alpha, make_agent(spec_name).log_alpha)
