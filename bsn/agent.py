@@ -29,6 +29,70 @@ def _adam(params, lr: float) -> torch.optim.Adam:
         return torch.optim.Adam(params, lr=lr)
 
 
+class _FusedAdamStep:
+    """`opt.step()` of a fused Adam without its per-call bookkeeping.
+
+    torch.optim.Adam regroups its parameters, gradients and state by device and dtype on every
+    call (about 0.3 ms for the ~20 tensors of an agent, more than the fused kernel itself). This
+    calls the same kernel with the lists built once. The state stays in `opt`, so state_dict and
+    load_state_dict are unchanged; call `reset()` after loading a state into `opt`.
+    """
+
+    def __init__(self, opt: torch.optim.Optimizer):
+        self.opt = opt
+        self.groups: list[tuple] | None = None  # None: not built yet; []: this optimiser takes Adam's path
+
+    def reset(self) -> None:
+        self.groups = None
+
+    def _build(self) -> list[tuple] | None:
+        groups = []
+        for group in self.opt.param_groups:
+            plain = group.get("fused") and not group["amsgrad"] and not group.get("decoupled_weight_decay")
+            states = [self.opt.state.get(p, {}) for p in group["params"]]
+            if not plain or isinstance(group["lr"], torch.Tensor) or not all("exp_avg" in st for st in states):
+                return None
+            groups.append(
+                (
+                    group,
+                    list(group["params"]),
+                    [st["exp_avg"] for st in states],
+                    [st["exp_avg_sq"] for st in states],
+                    [st["step"] for st in states],
+                )
+            )
+        return groups
+
+    def __call__(self) -> None:
+        if not self.groups:  # the first step creates the state; later steps reuse the lists
+            self.opt.step()
+            if self.groups is None:
+                self.groups = self._build() or []
+            return
+        grads = [[p.grad for p in params] for _, params, *_ in self.groups]
+        if any(g is None for gs in grads for g in gs):
+            self.opt.step()  # a parameter without a gradient this step: Adam's own path skips it
+            return
+        for (group, params, exp_avgs, exp_avg_sqs, steps), group_grads in zip(self.groups, grads, strict=True):
+            beta1, beta2 = group["betas"]
+            torch._foreach_add_(steps, 1)
+            torch._fused_adam_(
+                params,
+                group_grads,
+                exp_avgs,
+                exp_avg_sqs,
+                [],
+                steps,
+                amsgrad=False,
+                lr=group["lr"],
+                beta1=beta1,
+                beta2=beta2,
+                weight_decay=group["weight_decay"],
+                eps=group["eps"],
+                maximize=group["maximize"],
+            )
+
+
 def _merge_alpha_optimizer(actor_opt: dict, alpha_opt: dict) -> dict:
     """An actor-optimiser state with the old separate temperature optimiser as its second group."""
     (actor_group,), (alpha_group,) = actor_opt["param_groups"], alpha_opt["param_groups"]
@@ -67,6 +131,7 @@ class BSACAgent(nn.Module):
         self.actor_opt = _adam(groups, cfg.actor_lr)
         critic_params = list(self.critic.parameters()) + (list(self.value.parameters()) if self.value else [])
         self.critic_opt = _adam(critic_params, cfg.critic_lr)
+        self._actor_step, self._critic_step = _FusedAdamStep(self.actor_opt), _FusedAdamStep(self.critic_opt)
         if cfg.precision == "bfloat16":
             for module in self.modules():
                 if isinstance(module, EnsembleMLP):
@@ -117,14 +182,14 @@ class BSACAgent(nn.Module):
         total_critic, q_loss, v_loss, q = self._critic_losses(batch, alpha)
         self.critic_opt.zero_grad(set_to_none=True)
         total_critic.backward()
-        self.critic_opt.step()
+        self._critic_step()
 
         # Actor: gradients flow from every tactic's log-prob and from Q into parents via children.
         self.critic.requires_grad_(False)
         a_loss, t_loss, log_prob, node_log_prob = self._actor_losses(batch.obs, alpha)
         self.actor_opt.zero_grad(set_to_none=True)
         (a_loss + t_loss).backward()
-        self.actor_opt.step()
+        self._actor_step()
         self.critic.requires_grad_(True)
 
         # Polyak averaging of the target networks.
@@ -170,6 +235,8 @@ class BSACAgent(nn.Module):
             actor_opt = _merge_alpha_optimizer(actor_opt, state["alpha_opt"])
         self.actor_opt.load_state_dict(actor_opt)
         self.critic_opt.load_state_dict(state["critic_opt"])
+        self._actor_step.reset()
+        self._critic_step.reset()
 
     def parameters_finite(self) -> bool:
         return all(bool(torch.isfinite(p).all()) for p in self.parameters())

@@ -147,3 +147,22 @@ def test_compiled_update_equals_eager():
     for (name, p), q in zip(compiled.named_parameters(), eager.parameters(), strict=True):
         torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-5, msg=name)
     assert not torch.equal(eager.log_alpha, make_agent(spec_name).log_alpha)
+
+
+def test_cached_fused_adam_step_equals_torch_adam_and_survives_a_reload():
+    fast, ref = make_agent("walker2d_5p", alpha_lr=1e-2), make_agent("walker2d_5p", alpha_lr=1e-2)
+    ref._actor_step, ref._critic_step = ref.actor_opt.step, ref.critic_opt.step  # torch's own path
+    data = batches(4, action_dim=6)
+    for i, batch in enumerate(data):
+        if i == 2:  # a checkpoint round trip swaps the optimiser state tensors the cached lists point at
+            fast.load_training_state(copy.deepcopy(fast.training_state()))
+        torch.manual_seed(i)
+        fast.update(batch)
+        torch.manual_seed(i)
+        ref.update(batch)
+    assert fast._critic_step.groups  # the cached path was taken
+    for (name, p), q in zip(fast.named_parameters(), ref.parameters(), strict=True):
+        assert torch.equal(p, q), name
+    for group_fast, group_ref in zip(fast.actor_opt.state_dict()["state"].values(), ref.actor_opt.state_dict()["state"].values()):
+        assert torch.equal(group_fast["step"], group_ref["step"])
+        assert torch.equal(group_fast["exp_avg_sq"], group_ref["exp_avg_sq"])
