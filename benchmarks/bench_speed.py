@@ -8,7 +8,7 @@ per step, batch 256, 256x256 networks, for bsn SAC (hopper_1p), bsn BSAC (hopper
 and SB3 SAC, with the same number of torch threads, advanced in interleaved rounds of
 --chunk steps (the median round counts); prints the ratios to SB3.
 Each bsn row is repeated with `train.compile: true` (torch.compile of the losses; its one-off
-compilation happens before timing) and with `train.precision: bfloat16`.
+compilation happens before timing), alone and with `train.precision: bfloat16`.
 Part 2: time of one update for walker2d_5p (separate and shared trunks) against
 walker2d_1p, beside the ratio of their floating-point operations (counted by
 torch.utils.flop_counter on the same update, eagerly), in eager and compiled mode.
@@ -153,7 +153,7 @@ def main() -> None:
         for name in ("hopper_1p", "hopper_3p"):
             runners[f"bsn {name}"] = BsnRunner(name, Path(tmp))
             runners[f"bsn {name}, compiled"] = BsnRunner(name, Path(tmp), compile=True)
-            runners[f"bsn {name}, bf16 matmuls"] = BsnRunner(name, Path(tmp), "bfloat16")
+            runners[f"bsn {name}, compiled, bf16"] = BsnRunner(name, Path(tmp), "bfloat16", compile=True)
         rates = steps_per_second(runners, args.steps, args.chunk)
     sb3 = rates["SB3 SAC"]
     print("\n| Hopper-v5, UTD 1, batch 256, 256x256 | steps/s | vs SB3 SAC |")
@@ -163,17 +163,16 @@ def main() -> None:
 
     print("\n| update cost (walker2d, batch 256) | ms/update | time vs 1P (same mode) | FLOPs vs 1P | time ratio / FLOP ratio |")
     print("|---|---:|---:|---:|---:|")
+    modes = {"": ("float32", False), ", compiled": ("float32", True), ", compiled, bf16": ("bfloat16", True)}
     updaters, flops, base = {}, {}, {}
-    for mode in ("", ", compiled"):
-        compiled = bool(mode)
-        updaters[f"walker2d_1p{mode}"] = UpdateRunner("walker2d_1p", "separate", compile=compiled)
-        for trunk in ("separate", "shared"):
-            updaters[f"walker2d_5p {trunk} trunk{mode}"] = UpdateRunner("walker2d_5p", trunk, compile=compiled)
-    updaters["walker2d_5p separate trunk, bf16 matmuls"] = UpdateRunner("walker2d_5p", "separate", "bfloat16")
-    for label, runner in updaters.items():  # FLOPs and the 1P row each row is compared with
-        compiled = label.endswith(", compiled")
-        flops[label] = runner.flops or updaters[label.removesuffix(", compiled")].flops
-        base[label] = "walker2d_1p, compiled" if compiled else "walker2d_1p"
+    for mode, (precision, compiled) in modes.items():
+        for spec_name, trunk in (("walker2d_1p", "separate"), ("walker2d_5p", "separate"), ("walker2d_5p", "shared")):
+            label = spec_name + (f" {trunk} trunk" if spec_name == "walker2d_5p" else "") + mode
+            updaters[label] = UpdateRunner(spec_name, trunk, precision, compile=compiled)
+            # FLOPs are counted on the eager row (compiled kernels bypass the counter); each row is
+            # compared with the 1P row of its own mode.
+            flops[label] = flops.get(label.removesuffix(mode)) or updaters[label].flops
+            base[label] = f"walker2d_1p{mode}"
     per_second = steps_per_second(updaters, args.updates, max(1, args.updates // 6))
     for label, rate in per_second.items():
         t, f = 1 / rate, flops[label]
