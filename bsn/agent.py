@@ -143,6 +143,9 @@ class BSACAgent(nn.Module):
             import torch._inductor.config as inductor_config
 
             inductor_config.fallback_random = True
+            # Each agent (and each graph shape) is one more compiled entry of these two functions; a
+            # process holding several agents (tests, benchmarks) must not fall back to eager silently.
+            torch._dynamo.config.recompile_limit = max(torch._dynamo.config.recompile_limit, 64)
             self._critic_losses = torch.compile(self._critic_losses_eager)
             self._actor_losses = torch.compile(self._actor_losses_eager)
 
