@@ -124,10 +124,14 @@ class Trainer:
         status = "finished"
         started = time.perf_counter() - self.wall_time
         bar = _Progress(self.total_steps, self.step, enabled=self.progress)
+        compile_pending = self.cfg.compile  # say why the first update stalls
         try:
             with bar:
                 while self.step < self.total_steps:
                     self._env_step()
+                    if compile_pending and self.step >= self.cfg.learning_starts:
+                        log("compiling the update with torch.compile (once per process, typically 10-30 s)")
+                        compile_pending = False
                     metrics = self._learn()
                     step = self.step
                     self.wall_time = time.perf_counter() - started

@@ -29,7 +29,7 @@ def rows_without_time(path):
     return [{k: v for k, v in r.items() if not k.startswith("time/")} for r in read_csv(path)]
 
 
-def run_tiny(write_spec, tmp_path, name, steps=300, seed=0, **kw):
+def run_tiny(write_spec, tmp_path, name, steps=300, seed=0, log=lambda *_: None, **kw):
     return train(
         write_spec(TINY, "tiny.yaml"),
         steps=steps,
@@ -37,7 +37,7 @@ def run_tiny(write_spec, tmp_path, name, steps=300, seed=0, **kw):
         run_dir=tmp_path / name,
         threads=1,
         progress=False,
-        log=lambda *_: None,
+        log=log,
         **kw,
     )
 
@@ -67,8 +67,12 @@ def test_same_seed_gives_identical_metrics(write_spec, tmp_path):
     assert rows_without_time(a.run_dir / "metrics.csv") != rows_without_time(c.run_dir / "metrics.csv")
 
 
-def test_interrupted_and_resumed_equals_straight_through(write_spec, tmp_path, monkeypatch):
-    straight = run_tiny(write_spec, tmp_path, "straight")
+@pytest.mark.parametrize("compiled", [False, True], ids=["eager", "compiled"])
+def test_interrupted_and_resumed_equals_straight_through(write_spec, tmp_path, monkeypatch, compiled):
+    overrides = ["train.compile=true"] if compiled else []
+    messages = []
+    straight = run_tiny(write_spec, tmp_path, "straight", overrides=overrides, log=messages.append)
+    assert any("compiling the update" in m for m in messages) == compiled
     original = Trainer._env_step
 
     def interrupt_at_220(self):
@@ -77,7 +81,7 @@ def test_interrupted_and_resumed_equals_straight_through(write_spec, tmp_path, m
         original(self)
 
     monkeypatch.setattr(Trainer, "_env_step", interrupt_at_220)
-    stopped = run_tiny(write_spec, tmp_path, "resumed")
+    stopped = run_tiny(write_spec, tmp_path, "resumed", overrides=overrides)
     assert stopped.status == "interrupted" and stopped.step == 220
     monkeypatch.setattr(Trainer, "_env_step", original)
     resumed = resume(tmp_path / "resumed", progress=False, log=lambda *_: None)
