@@ -7,8 +7,9 @@ Part 1: environment steps per second on Hopper-v5 after warm-up, one gradient up
 per step, batch 256, 256x256 networks, for bsn SAC (hopper_1p), bsn BSAC (hopper_3p)
 and SB3 SAC, with the same number of torch threads, advanced in interleaved rounds of
 --chunk steps (the median round counts); prints the ratios to SB3.
-Each bsn row is repeated with `train.compile: true` (torch.compile of the losses; its one-off
-compilation happens before timing), alone and with `train.precision: bfloat16`.
+Each bsn row is repeated with `train.precision: bfloat16`, with `train.compile: true`
+(torch.compile of the losses; its one-off compilation happens before timing and is printed),
+and with both.
 Part 2: time of one update for walker2d_5p (separate and shared trunks) against
 walker2d_1p, beside the ratio of their floating-point operations (counted by
 torch.utils.flop_counter on the same update, eagerly), in eager and compiled mode.
@@ -50,7 +51,11 @@ class BsnRunner:
         spec = bsn.trainer.apply_overrides(spec, overrides)
         run_dir = tmp / f"{spec_name}_{precision}_{'compiled' if compile else 'eager'}"
         self.trainer = Trainer(spec, run_dir, seed=0, total_steps=10**9, threads=None, progress=False)
-        self.run(WARMUP + 20)  # fill the buffer, plus a few updates so allocators settle
+        self.run(WARMUP - 1)  # fill the buffer; the next step is the first with an update
+        start = time.perf_counter()
+        self.run(1)
+        self.first_update_s = time.perf_counter() - start  # includes the compilation, if any
+        self.run(20)  # a few updates so allocators settle
 
     def run(self, steps: int) -> None:
         for _ in range(steps):
@@ -152,6 +157,7 @@ def main() -> None:
         runners = {"SB3 SAC": Sb3Runner()}
         for name in ("hopper_1p", "hopper_3p"):
             runners[f"bsn {name}"] = BsnRunner(name, Path(tmp))
+            runners[f"bsn {name}, bf16"] = BsnRunner(name, Path(tmp), "bfloat16")
             runners[f"bsn {name}, compiled"] = BsnRunner(name, Path(tmp), compile=True)
             runners[f"bsn {name}, compiled, bf16"] = BsnRunner(name, Path(tmp), "bfloat16", compile=True)
         rates = steps_per_second(runners, args.steps, args.chunk)
@@ -160,6 +166,9 @@ def main() -> None:
     print("|---|---:|---:|")
     for name, rate in rates.items():
         print(f"| {name} | {rate:.0f} | {rate / sb3:.2f}x |")
+    for name, runner in runners.items():
+        if "compiled" in name:
+            print(f"first update of {name} (compiling): {runner.first_update_s:.1f} s")
 
     print("\n| update cost (walker2d, batch 256) | ms/update | time vs 1P (same mode) | FLOPs vs 1P | time ratio / FLOP ratio |")
     print("|---|---:|---:|---:|---:|")

@@ -23,7 +23,7 @@ import torch
 from torch import nn
 
 from bsn.graph import StrategyGraph
-from bsn.networks import ACTIVATIONS, EnsembleMLP
+from bsn.networks import ACTIVATIONS, EnsembleMLP, traced_activation
 
 LOG_2 = math.log(2.0)
 HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
@@ -176,7 +176,7 @@ class FactorizedActor(nn.Module):
     def _context(self, obs: torch.Tensor) -> torch.Tensor:
         if self.encoder is None:
             return obs
-        return self._encoder_act(self.encoder(obs)[0])
+        return traced_activation(self._encoder_act)(self.encoder(obs)[0])
 
     def _dist_params(self, block: EnsembleMLP, group: _Group, context, actions):
         """Mean and log-std [G, B, out_max] of one group given the actions so far [B, A]."""

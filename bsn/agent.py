@@ -8,6 +8,7 @@ temperature loss, Polyak averaging. A one-tactic graph makes it exactly SAC.
 from __future__ import annotations
 
 import copy
+import functools
 
 import torch
 from torch import nn
@@ -29,45 +30,64 @@ def _adam(params, lr: float) -> torch.optim.Adam:
         return torch.optim.Adam(params, lr=lr)
 
 
+@functools.cache
+def _compiled(loss_fn):
+    """The torch.compile'd form of one of BSACAgent's loss methods, made once per process.
+
+    The wrapper holds no agent (it is called with `self`), so copies of an agent compute their
+    own losses; dynamo specialises it per agent and per graph shape. `fullgraph=True`: a graph
+    break is an error rather than a silent, slower half-eager update.
+    """
+    import torch._inductor.config as inductor_config
+
+    # Draw the actor's noise with aten's generator so compiled and eager runs sample alike (and a
+    # checkpoint's RNG state means the same in both). Process-wide, like the next setting.
+    inductor_config.fallback_random = True
+    # Every agent (tests, benchmarks, `bsn compare` in one process) is one more compiled entry;
+    # past the default 8, dynamo would fall back to eager.
+    torch._dynamo.config.recompile_limit = max(torch._dynamo.config.recompile_limit, 64)
+    return torch.compile(loss_fn, fullgraph=True)
+
+
 class _FusedAdamStep:
     """`opt.step()` of a fused Adam without its per-call bookkeeping.
 
     torch.optim.Adam regroups its parameters, gradients and state by device and dtype on every
     call (about 0.3 ms for the ~20 tensors of an agent, more than the fused kernel itself). This
     calls the same kernel with the lists built once. The state stays in `opt`, so state_dict and
-    load_state_dict are unchanged; call `reset()` after loading a state into `opt`.
+    load_state_dict are unchanged: when `opt`'s state tensors or groups are replaced (a loaded
+    checkpoint, an added group) the lists are rebuilt. Adam's step hooks are not run.
     """
 
     def __init__(self, opt: torch.optim.Optimizer):
         self.opt = opt
-        self.groups: list[tuple] | None = None  # None: not built yet; []: this optimiser takes Adam's path
+        self.groups: list[tuple] = []  # empty: Adam's own step (before the state exists, or not plain Adam)
 
-    def reset(self) -> None:
-        self.groups = None
+    def _current(self) -> bool:
+        """Do the cached lists still point at `opt`'s groups and state tensors, with plain settings?"""
+        if len(self.groups) != len(self.opt.param_groups):
+            return False
+        for (group, params, exp_avgs, *_), live in zip(self.groups, self.opt.param_groups, strict=True):
+            state = self.opt.state.get(params[0], {})
+            if live is not group or state.get("exp_avg") is not exp_avgs[0] or group["amsgrad"]:
+                return False
+        return True
 
-    def _build(self) -> list[tuple] | None:
+    def _build(self) -> list[tuple]:
         groups = []
         for group in self.opt.param_groups:
-            plain = group.get("fused") and not group["amsgrad"] and not group.get("decoupled_weight_decay")
             states = [self.opt.state.get(p, {}) for p in group["params"]]
+            plain = group.get("fused") and not group["amsgrad"] and not group.get("decoupled_weight_decay")
             if not plain or isinstance(group["lr"], torch.Tensor) or not all("exp_avg" in st for st in states):
-                return None
-            groups.append(
-                (
-                    group,
-                    list(group["params"]),
-                    [st["exp_avg"] for st in states],
-                    [st["exp_avg_sq"] for st in states],
-                    [st["step"] for st in states],
-                )
-            )
+                return []  # Adam's own step: not plain fused Adam, or a parameter's state is still missing
+            exp_avgs, exp_avg_sqs, steps = ([st[k] for st in states] for k in ("exp_avg", "exp_avg_sq", "step"))
+            groups.append((group, list(group["params"]), exp_avgs, exp_avg_sqs, steps))
         return groups
 
     def __call__(self) -> None:
-        if not self.groups:  # the first step creates the state; later steps reuse the lists
+        if not (self.groups and self._current()):
             self.opt.step()
-            if self.groups is None:
-                self.groups = self._build() or []
+            self.groups = self._build()
             return
         grads = [[p.grad for p in params] for _, params, *_ in self.groups]
         if any(g is None for gs in grads for g in gs):
@@ -136,24 +156,12 @@ class BSACAgent(nn.Module):
             for module in self.modules():
                 if isinstance(module, EnsembleMLP):
                     module.compute_dtype = torch.bfloat16
-        self._critic_losses, self._actor_losses = self._critic_losses_eager, self._actor_losses_eager
-        if cfg.compile:
-            # Draw the actor's noise with aten's generator so compiled and eager runs sample alike
-            # (and checkpoints' RNG states mean the same thing in both).
-            import torch._inductor.config as inductor_config
-
-            inductor_config.fallback_random = True
-            # Each agent (and each graph shape) is one more compiled entry of these two functions; a
-            # process holding several agents (tests, benchmarks) must not fall back to eager silently.
-            torch._dynamo.config.recompile_limit = max(torch._dynamo.config.recompile_limit, 64)
-            self._critic_losses = torch.compile(self._critic_losses_eager)
-            self._actor_losses = torch.compile(self._actor_losses_eager)
 
     @property
     def alpha(self) -> torch.Tensor:
         return self.log_alpha.detach().exp()
 
-    def _critic_losses_eager(self, batch: Batch, alpha: torch.Tensor):
+    def _critic_losses(self, batch: Batch, alpha: torch.Tensor):
         """(loss to minimise, Q loss, V loss, Q(s, a)) for the critics (and V for the paper preset)."""
         cfg = self.cfg
         if self.value is None:
@@ -168,7 +176,7 @@ class BSACAgent(nn.Module):
             v_loss = losses.value_loss(self.value, self.critic, self.actor, batch.obs, alpha, cfg.entropy)
         return q_loss + v_loss, q_loss, v_loss, q
 
-    def _actor_losses_eager(self, obs: torch.Tensor, alpha: torch.Tensor):
+    def _actor_losses(self, obs: torch.Tensor, alpha: torch.Tensor):
         """(actor loss, temperature loss, joint log-prob, node log-probs) on a fresh reparameterised sample."""
         pi = self.actor(obs)
         q_pi = self.critic(obs, pi.action).min(0).values
@@ -182,14 +190,17 @@ class BSACAgent(nn.Module):
     def update(self, batch: Batch, want_metrics: bool = False) -> tuple[torch.Tensor, dict[str, float]]:
         """One gradient step on critics, actor and temperature. Returns (sum of losses, metrics)."""
         cfg, alpha = self.cfg, self.alpha
-        total_critic, q_loss, v_loss, q = self._critic_losses(batch, alpha)
+        critic_losses, actor_losses = BSACAgent._critic_losses, BSACAgent._actor_losses
+        if cfg.compile:
+            critic_losses, actor_losses = _compiled(critic_losses), _compiled(actor_losses)
+        total_critic, q_loss, v_loss, q = critic_losses(self, batch, alpha)
         self.critic_opt.zero_grad(set_to_none=True)
         total_critic.backward()
         self._critic_step()
 
         # Actor: gradients flow from every tactic's log-prob and from Q into parents via children.
         self.critic.requires_grad_(False)
-        a_loss, t_loss, log_prob, node_log_prob = self._actor_losses(batch.obs, alpha)
+        a_loss, t_loss, log_prob, node_log_prob = actor_losses(self, batch.obs, alpha)
         self.actor_opt.zero_grad(set_to_none=True)
         (a_loss + t_loss).backward()
         self._actor_step()
@@ -238,8 +249,6 @@ class BSACAgent(nn.Module):
             actor_opt = _merge_alpha_optimizer(actor_opt, state["alpha_opt"])
         self.actor_opt.load_state_dict(actor_opt)
         self.critic_opt.load_state_dict(state["critic_opt"])
-        self._actor_step.reset()
-        self._critic_step.reset()
 
     def parameters_finite(self) -> bool:
         return all(bool(torch.isfinite(p).all()) for p in self.parameters())

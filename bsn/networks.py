@@ -86,7 +86,7 @@ class EnsembleMLP(nn.Module):
             h = h + torch.bmm(member, self.w_member)
         n_layers = len(self.weights)
         low = self.compute_dtype if self.compute_dtype != torch.float32 else None
-        act = _ReluSavingOutput.apply if self.act is nn.functional.relu and torch.compiler.is_compiling() else self.act
+        act = traced_activation(self.act)
         for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             h = act(h)
             if low is not None and i < n_layers - 1:  # hidden -> hidden: the low-precision matmul
@@ -96,13 +96,21 @@ class EnsembleMLP(nn.Module):
         return h
 
 
+def traced_activation(act):
+    """`act`, or while torch.compile traces, a ReLU that compiles well on the CPU (see below)."""
+    if act is nn.functional.relu and torch.compiler.is_compiling():
+        return _ReluSavingOutput.apply
+    return act
+
+
 class _ReluSavingOutput(torch.autograd.Function):
-    """ReLU whose backward reads its float output, for torch.compile.
+    """ReLU whose backward reads its saved output instead of a mask, for torch.compile.
 
     With the built-in relu, Inductor's partitioner saves the `out <= 0` mask as a bool tensor, and
     the C++ it emits for vectorised bool stores runs as a scalar loop on this toolchain (~0.7 ms per
     [2, 256, 256] activation, against ~15 us for the arithmetic). Multiplying by sign(out) keeps
-    everything float and vectorised; the gradient is the same (0 where out is 0, 1 elsewhere).
+    everything in the activation's dtype and vectorised; the gradient is the same (0 where out is
+    0, 1 elsewhere) for finite gradients.
     """
 
     @staticmethod

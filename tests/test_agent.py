@@ -14,9 +14,10 @@ from conftest import SPECS
 OBS_DIM = 11
 
 
-def make_agent(spec_name: str = "hopper_3p", **train) -> BSACAgent:
+def make_agent(spec_name: str = "hopper_3p", trunk: str = "separate", **train) -> BSACAgent:
     spec = bsn.load_spec(SPECS / f"{spec_name}.yaml")
     spec.policy.hidden = [32, 32]
+    spec.policy.trunk = trunk
     spec.train.critic_hidden = [32, 32]
     for key, value in train.items():
         setattr(spec.train, key, value)
@@ -129,24 +130,48 @@ def test_bfloat16_matmuls_track_float32_and_keep_float32_weights():
     assert all(v.dtype == torch.float32 for s in bf16.actor_opt.state.values() for v in s.values())
 
 
-def test_compiled_update_equals_eager():
-    """train.compile runs the same arithmetic and the same random draws (a branching BSN: two levels of
-    several tactics each, so the compiled graph holds batched levels and parent conditioning)."""
-    spec_name, action_dim = "walker2d_5p", 6
-    eager = make_agent(spec_name, alpha_lr=1e-2)
-    compiled = make_agent(spec_name, alpha_lr=1e-2, compile=True)
+COMPILE_CASES = {
+    # a branching BSN: two levels of several tactics each (batched levels, parent conditioning)
+    "walker2d_5p": ("walker2d_5p", "separate", {}, 1e-5),
+    # the paper preset (V network, fixed temperature, mean aggregation) with the shared encoder
+    "hopper_3p-paper-shared": (
+        "hopper_3p",
+        "shared",
+        {"value_network": True, "alpha": 1.0, "entropy": "mean", "reward_scale": 2.0},
+        1e-5,
+    ),
+    # per-tactic temperatures with bf16 matmuls (compiled casts fuse differently: bf16 tolerance)
+    "walker2d_5p-per_node-bf16": ("walker2d_5p", "separate", {"temperature": "per_node", "precision": "bfloat16"}, 2e-2),
+}
+
+
+@pytest.mark.parametrize("case", COMPILE_CASES)
+def test_compiled_update_equals_eager(case):
+    """train.compile runs the same arithmetic and the same random draws as eager mode."""
+    from torch._dynamo.utils import counters
+
+    spec_name, trunk, train, tol = COMPILE_CASES[case]
+    action_dim = 3 if spec_name == "hopper_3p" else 6
+    eager = make_agent(spec_name, trunk, alpha_lr=1e-2, **train)
+    compiled = make_agent(spec_name, trunk, alpha_lr=1e-2, compile=True, **train)
     compiled.load_state_dict(eager.state_dict())
+    graphs_before = counters["stats"]["unique_graphs"]
     for batch in batches(3, action_dim=action_dim):
         torch.manual_seed(5)
         check_e, metrics_e = eager.update(batch, want_metrics=True)
         torch.manual_seed(5)
         check_c, metrics_c = compiled.update(batch, want_metrics=True)
-        torch.testing.assert_close(check_c, check_e, rtol=1e-4, atol=1e-5)
+        torch.testing.assert_close(check_c, check_e, rtol=tol, atol=tol)
         assert metrics_c.keys() == metrics_e.keys()
-    assert compiled._critic_losses is not compiled._critic_losses_eager  # the compiled path really ran
+    assert counters["stats"]["unique_graphs"] >= graphs_before + 2  # both loss functions really compiled
     for (name, p), q in zip(compiled.named_parameters(), eager.parameters(), strict=True):
-        torch.testing.assert_close(p, q, rtol=1e-4, atol=1e-5, msg=name)
-    assert not torch.equal(eager.log_alpha, make_agent(spec_name).log_alpha)
+        torch.testing.assert_close(p, q, rtol=tol, atol=tol, msg=name)
+    assert not torch.equal(eager.critic.net.weights[0], make_agent(spec_name, trunk, **train).critic.net.weights[0])
+    # A copy of a compiled agent trains itself, not the original.
+    twin, before = copy.deepcopy(compiled), copy.deepcopy(compiled.state_dict())
+    twin.update(batches(1, action_dim=action_dim)[0])
+    assert all(torch.equal(v, before[k]) for k, v in compiled.state_dict().items())
+    assert not torch.equal(twin.critic.net.weights[0], compiled.critic.net.weights[0])
 
 
 def test_cached_fused_adam_step_equals_torch_adam_and_survives_a_reload():
@@ -163,6 +188,9 @@ def test_cached_fused_adam_step_equals_torch_adam_and_survives_a_reload():
     assert fast._critic_step.groups  # the cached path was taken
     for (name, p), q in zip(fast.named_parameters(), ref.parameters(), strict=True):
         assert torch.equal(p, q), name
-    for group_fast, group_ref in zip(fast.actor_opt.state_dict()["state"].values(), ref.actor_opt.state_dict()["state"].values()):
-        assert torch.equal(group_fast["step"], group_ref["step"])
-        assert torch.equal(group_fast["exp_avg_sq"], group_ref["exp_avg_sq"])
+    for opt_fast, opt_ref in ((fast.actor_opt, ref.actor_opt), (fast.critic_opt, ref.critic_opt)):
+        states_fast, states_ref = opt_fast.state_dict()["state"], opt_ref.state_dict()["state"]
+        assert states_fast.keys() == states_ref.keys() and states_fast
+        for k in states_ref:
+            for name in ("step", "exp_avg", "exp_avg_sq"):
+                assert torch.equal(states_fast[k][name], states_ref[k][name]), (k, name)
