@@ -150,8 +150,8 @@ class TrainConfig(_Strict):
     compile: bool = Field(
         False,
         description="Compile the update's losses (forward and backward) with torch.compile: ~10-25% faster "
-        "updates after a one-off compilation of 10-30 s at the first update. Same arithmetic and random "
-        "draws as eager mode, up to float rounding.",
+        "updates after a one-off compilation at the first update (seconds with a warm Inductor cache, up to "
+        "~30 s cold). Same arithmetic and random draws as eager mode, up to float rounding.",
     )
     entropy: Literal["sum", "mean"] = Field(
         "sum",
