@@ -170,7 +170,9 @@ def main() -> None:
         if "compiled" in name:
             print(f"first update of {name} (compiling): {runner.first_update_s:.1f} s")
 
-    print("\n| update cost (walker2d, batch 256) | ms/update | time vs 1P (same mode) | FLOPs vs 1P | time ratio / FLOP ratio |")
+    print(
+        "\n| update cost (walker2d, batch 256) | ms/update | time vs 1P (same mode) | FLOPs vs 1P | time ratio / FLOP ratio |"
+    )
     print("|---|---:|---:|---:|---:|")
     modes = {"": ("float32", False), ", compiled": ("float32", True), ", compiled, bf16": ("bfloat16", True)}
     updaters, flops, base = {}, {}, {}

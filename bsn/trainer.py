@@ -130,7 +130,9 @@ class Trainer:
                 while self.step < self.total_steps:
                     self._env_step()
                     if compile_pending and self.step >= self.cfg.learning_starts:
-                        log("compiling the update with torch.compile (once per run: seconds, up to ~30 s with a cold cache)")
+                        log(
+                            "compiling the update with torch.compile (once per run: seconds, up to ~30 s with a cold cache)"
+                        )
                         compile_pending = False
                     metrics = self._learn()
                     step = self.step

@@ -141,7 +141,12 @@ COMPILE_CASES = {
         1e-5,
     ),
     # per-tactic temperatures with bf16 matmuls (compiled casts fuse differently: bf16 tolerance)
-    "walker2d_5p-per_node-bf16": ("walker2d_5p", "separate", {"temperature": "per_node", "precision": "bfloat16"}, 2e-2),
+    "walker2d_5p-per_node-bf16": (
+        "walker2d_5p",
+        "separate",
+        {"temperature": "per_node", "precision": "bfloat16"},
+        2e-2,
+    ),
 }
 
 
