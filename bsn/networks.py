@@ -81,7 +81,7 @@ class EnsembleMLP(nn.Module):
         # The first layer as one baddbmm straight into [n, B, h]: the stored [in, n*h] weight seen as
         # [n, in, h], the shared input broadcast over members (no [B, n*h] -> [n, B, h] transpose copy).
         w_first = self.w_shared.view(self.shared_in, self.n, -1).transpose(0, 1)
-        h = torch.baddbmm(self.b_in, shared.expand(self.n, batch, self.shared_in), w_first)
+        h = _affine(self.b_in, shared.expand(self.n, batch, self.shared_in), w_first)
         if self.w_member is not None and member is not None:
             h = h + torch.bmm(member, self.w_member)
         n_layers = len(self.weights)
@@ -90,10 +90,18 @@ class EnsembleMLP(nn.Module):
         for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             h = act(h)
             if low is not None and i < n_layers - 1:  # hidden -> hidden: the low-precision matmul
-                h = torch.baddbmm(b.to(low), h.to(low), w.to(low))
+                h = _affine(b.to(low), h.to(low), w.to(low))
             else:
-                h = torch.baddbmm(b, h.float(), w)
+                h = _affine(b, h.float(), w)
         return h
+
+
+def _affine(bias: torch.Tensor, x: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:
+    """bias + x @ weight over the members. Eagerly one baddbmm; while compiling, a bmm and an add that
+    Inductor fuses into the next activation (its baddbmm first copies the broadcast bias to full size)."""
+    if torch.compiler.is_compiling():
+        return torch.bmm(x, weight) + bias
+    return torch.baddbmm(bias, x, weight)
 
 
 def traced_activation(act):
