@@ -173,34 +173,42 @@ class FactorizedActor(nn.Module):
         )
 
     # -- core ------------------------------------------------------------------
-    def _context(self, obs: torch.Tensor) -> torch.Tensor:
+    def _context(self, obs: torch.Tensor, full_precision: bool = False) -> torch.Tensor:
         if self.encoder is None:
             return obs
-        return traced_activation(self._encoder_act)(self.encoder(obs)[0])
+        return traced_activation(self._encoder_act)(self.encoder(obs, full_precision=full_precision)[0])
 
-    def _dist_params(self, block: EnsembleMLP, group: _Group, context, actions):
+    def _dist_params(self, block: EnsembleMLP, group: _Group, context, actions, full_precision: bool = False):
         """Mean and log-std [G, B, out_max] of one group given the actions so far [B, A]."""
         # `actions` [B, A + 1] ends in a zero column, which padded conditioning inputs point at.
         member = actions[:, group.cond_index].transpose(0, 1) if block.member_in else None  # [G, B, c_max]
-        out = block(context, member)
+        out = block(context, member, full_precision=full_precision)
         mean, raw = out.view(*out.shape[:-1], 2, group.out_max).unbind(-2)
         # log_std_min + (max - min) * (tanh(raw) + 1) / 2, written as two operations.
         half_width = 0.5 * (self.log_std_max - self.log_std_min)
         log_std = torch.add(self._log_std_centre, torch.tanh(raw), alpha=half_width)
         return mean, log_std
 
-    def _run(self, obs: torch.Tensor, deterministic: bool, with_log_prob: bool, noise: torch.Tensor | None = None):
+    def _run(
+        self,
+        obs: torch.Tensor,
+        deterministic: bool,
+        with_log_prob: bool,
+        noise: torch.Tensor | None = None,
+        full_precision: bool = False,
+    ):
         """Tactics level by level. `noise` [B, A] (standard normal, env action order) replaces the
-        sampler's draws, so another implementation can be compared sample for sample."""
+        sampler's draws, so another implementation can be compared sample for sample.
+        `full_precision`: float32 throughout, whatever the blocks' compute_dtype (for acting)."""
         batch = obs.shape[0]
-        context = self._context(obs)
+        context = self._context(obs, full_precision)
         actions = obs.new_zeros(batch, self.action_dim + 1)  # + the zero column padding points at
         samples = []  # (pre-tanh, eps, log_std) of each group, in _flat_groups order
         for level_groups in self._groups:
             updates = []
             for group in level_groups:
                 block = self.blocks[group.block_index]
-                mean, log_std = self._dist_params(block, group, context, actions)
+                mean, log_std = self._dist_params(block, group, context, actions, full_precision)
                 if deterministic:
                     pre = mean
                 else:
@@ -239,8 +247,11 @@ class FactorizedActor(nn.Module):
 
     @torch.no_grad()
     def act(self, obs: torch.Tensor, deterministic: bool = True) -> torch.Tensor:
-        """Normalised actions [B, A] for acting: the means (deterministic) or a sample."""
-        return self._run(obs, deterministic=deterministic, with_log_prob=False)[0]
+        """Normalised actions [B, A] for acting: the means (deterministic) or a sample.
+
+        Always float32: bf16 pays only in the update's large batched matmuls; for a few observations
+        its casts cost more than they save, and the float32 master weights are the policy."""
+        return self._run(obs, deterministic=deterministic, with_log_prob=False, full_precision=True)[0]
 
     def to_env(self, normalised: torch.Tensor) -> torch.Tensor:
         return self.centre + self.half_range * normalised
@@ -272,4 +283,5 @@ class DeterministicPolicy(nn.Module):
         self.actor = actor
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        return self.actor.to_env(self.actor._run(obs, deterministic=True, with_log_prob=False)[0])
+        actions = self.actor._run(obs, deterministic=True, with_log_prob=False, full_precision=True)[0]
+        return self.actor.to_env(actions)

@@ -75,8 +75,11 @@ class EnsembleMLP(nn.Module):
                 w[k].uniform_(-bound, bound)
                 b[k].uniform_(-bound, bound)
 
-    def forward(self, shared: torch.Tensor, member: torch.Tensor | None = None) -> torch.Tensor:
-        """shared: [B, shared_in]; member: [n, B, member_in] or None."""
+    def forward(
+        self, shared: torch.Tensor, member: torch.Tensor | None = None, full_precision: bool = False
+    ) -> torch.Tensor:
+        """shared: [B, shared_in]; member: [n, B, member_in] or None. `full_precision` ignores
+        compute_dtype (acting on one observation, where casts would cost more than bf16 saves)."""
         batch = shared.shape[0]
         # The first layer as one baddbmm straight into [n, B, h]: the stored [in, n*h] weight seen as
         # [n, in, h], the shared input broadcast over members (no [B, n*h] -> [n, B, h] transpose copy).
@@ -85,7 +88,7 @@ class EnsembleMLP(nn.Module):
         if self.w_member is not None and member is not None:
             h = h + torch.bmm(member, self.w_member)
         n_layers = len(self.weights)
-        low = self.compute_dtype if self.compute_dtype != torch.float32 else None
+        low = None if full_precision or self.compute_dtype == torch.float32 else self.compute_dtype
         act = traced_activation(self.act)
         for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
             h = act(h)

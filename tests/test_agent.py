@@ -123,6 +123,12 @@ def test_bfloat16_matmuls_track_float32_and_keep_float32_weights():
     torch.testing.assert_close(a16.log_prob, a32.log_prob, atol=0.1, rtol=2e-2)
     torch.testing.assert_close(q16, q32, atol=2e-2, rtol=2e-2)
     assert q16.dtype == a16.log_prob.dtype == torch.float32
+    # Acting ignores bf16: the same float32 actions as the float32 agent's, bit for bit.
+    assert torch.equal(bf16.actor.act(obs[:4]), fp32.actor.act(obs[:4]))
+    torch.manual_seed(5)
+    sampled16 = bf16.actor.act(obs[:4], deterministic=False)
+    torch.manual_seed(5)
+    assert torch.equal(sampled16, fp32.actor.act(obs[:4], deterministic=False))
     for batch in batches(3, action_dim=6):
         check, _ = bf16.update(batch)
         assert torch.isfinite(check)
