@@ -8,12 +8,11 @@ temperature loss, Polyak averaging. A one-tactic graph makes it exactly SAC.
 from __future__ import annotations
 
 import copy
-import functools
 
 import torch
 from torch import nn
 
-from bsn import losses
+from bsn import compiled_update, losses
 from bsn.actor import FactorizedActor, build_actor
 from bsn.buffer import Batch
 from bsn.critics import QEnsemble, ValueNet
@@ -28,25 +27,6 @@ def _adam(params, lr: float) -> torch.optim.Adam:
         return torch.optim.Adam(params, lr=lr, fused=True)
     except (RuntimeError, TypeError):  # pragma: no cover - older torch builds
         return torch.optim.Adam(params, lr=lr)
-
-
-@functools.cache
-def _compiled(loss_fn):
-    """The torch.compile'd form of one of BSACAgent's loss methods, made once per process.
-
-    The wrapper holds no agent (it is called with `self`), so copies of an agent compute their
-    own losses; dynamo specialises it per agent and per graph shape. `fullgraph=True`: a graph
-    break is an error rather than a silent, slower half-eager update.
-    """
-    import torch._inductor.config as inductor_config
-
-    # Draw the actor's noise with aten's generator so compiled and eager runs sample alike (and a
-    # checkpoint's RNG state means the same in both). Process-wide, like the next setting.
-    inductor_config.fallback_random = True
-    # Every agent (tests, benchmarks, `bsn compare` in one process) is one more compiled entry;
-    # past the default 8, dynamo would fall back to eager.
-    torch._dynamo.config.recompile_limit = max(torch._dynamo.config.recompile_limit, 64)
-    return torch.compile(loss_fn, fullgraph=True)
 
 
 class _FusedAdamStep:
@@ -187,20 +167,15 @@ class BSACAgent(nn.Module):
             t_loss = losses.temperature_loss(self.log_alpha, pi.node_log_prob, self.target_entropy)
         return a_loss, t_loss, pi.log_prob, pi.node_log_prob
 
-    def update(self, batch: Batch, want_metrics: bool = False) -> tuple[torch.Tensor, dict[str, float]]:
-        """One gradient step on critics, actor and temperature. Returns (sum of losses, metrics)."""
-        cfg, alpha = self.cfg, self.alpha
-        critic_losses, actor_losses = BSACAgent._critic_losses, BSACAgent._actor_losses
-        if cfg.compile:
-            critic_losses, actor_losses = _compiled(critic_losses), _compiled(actor_losses)
-        total_critic, q_loss, v_loss, q = critic_losses(self, batch, alpha)
+    def _eager_update(self, batch: Batch, alpha: torch.Tensor):
+        total_critic, q_loss, v_loss, q = self._critic_losses(batch, alpha)
         self.critic_opt.zero_grad(set_to_none=True)
         total_critic.backward()
         self._critic_step()
 
         # Actor: gradients flow from every tactic's log-prob and from Q into parents via children.
         self.critic.requires_grad_(False)
-        a_loss, t_loss, log_prob, node_log_prob = actor_losses(self, batch.obs, alpha)
+        a_loss, t_loss, log_prob, node_log_prob = self._actor_losses(batch.obs, alpha)
         self.actor_opt.zero_grad(set_to_none=True)
         (a_loss + t_loss).backward()
         self._actor_step()
@@ -209,10 +184,22 @@ class BSACAgent(nn.Module):
         # Polyak averaging of the target networks.
         with torch.no_grad():
             if self.value is None:
-                torch._foreach_lerp_(list(self.critic_target.parameters()), list(self.critic.parameters()), cfg.tau)
+                torch._foreach_lerp_(
+                    list(self.critic_target.parameters()), list(self.critic.parameters()), self.cfg.tau
+                )
             else:
-                torch._foreach_lerp_(list(self.value_target.parameters()), list(self.value.parameters()), cfg.tau)
+                torch._foreach_lerp_(list(self.value_target.parameters()), list(self.value.parameters()), self.cfg.tau)
+        return total_critic, q_loss, v_loss, q, a_loss, t_loss, log_prob, node_log_prob
 
+    def update(self, batch: Batch, want_metrics: bool = False) -> tuple[torch.Tensor, dict[str, float]]:
+        """One gradient step on critics, actor and temperature. Returns (sum of losses, metrics)."""
+        cfg, alpha = self.cfg, self.alpha
+        if cfg.compile:  # the same update as one compiled graph (bsn/compiled_update.py)
+            lists = compiled_update.adam_lists(self.critic_opt), compiled_update.adam_lists(self.actor_opt)
+            outputs = compiled_update.compiled()(self, batch, alpha, *lists)
+        else:
+            outputs = self._eager_update(batch, alpha)
+        total_critic, q_loss, v_loss, q, a_loss, t_loss, log_prob, node_log_prob = outputs
         check = (total_critic + a_loss + t_loss).detach()
         if not want_metrics:
             return check, {}

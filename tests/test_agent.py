@@ -174,7 +174,7 @@ def test_compiled_update_equals_eager(case):
         check_c, metrics_c = compiled.update(batch, want_metrics=True)
         torch.testing.assert_close(check_c, check_e, rtol=tol, atol=tol)
         assert metrics_c.keys() == metrics_e.keys()
-    assert counters["stats"]["unique_graphs"] >= graphs_before + 2  # both loss functions really compiled
+    assert counters["stats"]["unique_graphs"] >= graphs_before + 1  # the update really compiled (one graph)
     for (name, p), q in zip(compiled.named_parameters(), eager.parameters(), strict=True):
         torch.testing.assert_close(p, q, rtol=tol, atol=tol, msg=name)
     assert not torch.equal(eager.critic.net.weights[0], make_agent(spec_name, trunk, **train).critic.net.weights[0])

@@ -1,0 +1,160 @@
+"""The whole BSAC update as one torch.compile'd graph (`train.compile: true`).
+
+The eager update (BSACAgent.update) is the reference: losses, then `backward()` and an
+optimiser step, twice, then Polyak averaging. Compiled the same way, that is four graphs
+with autograd, optimiser and Python bookkeeping between them, which on two CPU cores costs
+as much as the arithmetic of the small networks. Here the gradients come from torch.func
+(`grad_and_value`), and Adam and the Polyak step are written out, so dynamo captures
+critic step -> actor step -> target update as one function that Inductor fuses; the
+optimiser state stays in the agent's torch.optim.Adam objects (updated in place), so
+checkpoints, `state_dict` and the eager path are unchanged.
+
+Same arithmetic as the eager update up to float rounding, and the same random draws
+(Inductor's `fallback_random` keeps the actor's noise on aten's generator, in program order).
+"""
+
+from __future__ import annotations
+
+import functools
+from collections.abc import Callable
+
+import torch
+from torch.func import functional_call, grad_and_value
+
+from bsn import losses
+
+# Per-agent scalars the graph reads: Adam's settings of each optimiser group.
+AdamSettings = tuple[float, float, float, float]  # lr, beta1, beta2, eps
+
+
+def adam_lists(opt: torch.optim.Optimizer) -> list[tuple[list, list, list, list, AdamSettings]]:
+    """(params, exp_avgs, exp_avg_sqs, steps, settings) per group of a plain Adam, creating its state
+    the way torch.optim.Adam does at its first step. Built per call: a loaded checkpoint replaces the
+    state tensors."""
+    lists = []
+    for group in opt.param_groups:
+        if group["amsgrad"] or group["weight_decay"] or group["maximize"] or group.get("decoupled_weight_decay"):
+            raise ValueError("the compiled update implements plain Adam only (no amsgrad, weight decay, maximize)")
+        params = group["params"]
+        for p in params:
+            state = opt.state[p]
+            if "step" not in state:  # Adam's lazy initialisation (fused: a float32 0-dim step)
+                state["step"] = torch.zeros((), dtype=torch.float32)
+                state["exp_avg"] = torch.zeros_like(p, memory_format=torch.preserve_format)
+                state["exp_avg_sq"] = torch.zeros_like(p, memory_format=torch.preserve_format)
+        states = [opt.state[p] for p in params]
+        beta1, beta2 = group["betas"]
+        settings = (float(group["lr"]), float(beta1), float(beta2), float(group["eps"]))
+        lists.append(
+            (
+                list(params),
+                [s["exp_avg"] for s in states],
+                [s["exp_avg_sq"] for s in states],
+                [s["step"] for s in states],
+                settings,
+            )
+        )
+    return lists
+
+
+def _adam_(params, grads, exp_avgs, exp_avg_sqs, steps, settings: AdamSettings) -> None:
+    """torch.optim.Adam's step (the fused CPU kernel's formula), in place."""
+    lr, beta1, beta2, eps = settings
+    for p, g, m, v, step in zip(params, grads, exp_avgs, exp_avg_sqs, steps, strict=True):
+        step.add_(1)
+        t = step.double()  # the kernel's scalars are doubles; 0-dim, so the tensors stay float32
+        bias_correction1 = 1 - beta1**t
+        bias_correction2_sqrt = (1 - beta2**t).sqrt()
+        m.lerp_(g, 1 - beta1)
+        v.mul_(beta2).addcmul_(g, g, value=1 - beta2)
+        denom = v.sqrt() / bias_correction2_sqrt + eps
+        p.sub_(lr / bias_correction1 * m / denom)
+
+
+def update(agent, batch, alpha: torch.Tensor, critic_lists, actor_lists):
+    """One update of `agent` (a BSACAgent) in place; returns the losses and statistics as tensors."""
+    cfg = agent.cfg
+    critic_names = [n for n, _ in agent.critic.named_parameters()]
+    value_names = [n for n, _ in agent.value.named_parameters()] if agent.value is not None else []
+    (critic_params, *critic_state, critic_settings) = critic_lists[0]  # one group: Q (and V) weights
+
+    # -- critics (and V for the paper preset) --------------------------------------
+    if agent.value is None:
+        target = losses.q_target(
+            batch, agent.actor, agent.critic_target, alpha, cfg.gamma, cfg.reward_scale, cfg.entropy
+        )
+    else:
+        target = losses.v_target_q_target(batch, agent.value_target, cfg.gamma, cfg.reward_scale)
+    n_critic = len(critic_names)
+
+    def critic_objective(params):
+        q = functional_call(
+            agent.critic, dict(zip(critic_names, params[:n_critic], strict=True)), (batch.obs, batch.action)
+        )
+        q_loss = ((q - target) ** 2).mean(1).sum()
+        v_loss = torch.zeros(())
+        if agent.value is not None:
+            with torch.no_grad():
+                pi = agent.actor(batch.obs)
+                q_pi = functional_call(
+                    agent.critic, dict(zip(critic_names, params[:n_critic], strict=True)), (batch.obs, pi.action)
+                )
+                v_target = q_pi.min(0).values - losses.entropy_term(pi.node_log_prob, alpha, cfg.entropy)
+            v = functional_call(agent.value, dict(zip(value_names, params[n_critic:], strict=True)), (batch.obs,))
+            v_loss = ((v - v_target) ** 2).mean()
+        return q_loss + v_loss, (q_loss, v_loss, q)
+
+    critic_grads, (total_critic, (q_loss, v_loss, q)) = grad_and_value(critic_objective, has_aux=True)(
+        [p.detach() for p in critic_params]
+    )
+    with torch.no_grad():
+        _adam_(critic_params, critic_grads, *critic_state, critic_settings)
+
+    # -- actor and temperature, against the updated critics ---------------------------
+    actor_names = [n for n, _ in agent.actor.named_parameters()]
+    actor_params, *actor_state, actor_settings = actor_lists[0]
+
+    def actor_objective(params):
+        pi = functional_call(agent.actor, dict(zip(actor_names, params, strict=True)), (batch.obs,))
+        q_pi = agent.critic(batch.obs, pi.action).min(0).values
+        return losses.actor_loss(pi, q_pi, alpha, cfg.entropy), pi
+
+    actor_grads, (a_loss, pi) = grad_and_value(actor_objective, has_aux=True)([p.detach() for p in actor_params])
+    t_loss = torch.zeros(())
+    with torch.no_grad():
+        _adam_(actor_params, actor_grads, *actor_state, actor_settings)
+        if agent.tunes_alpha:  # the temperature's group: its loss reads the log-probs detached
+            (log_alpha,), *alpha_state, alpha_settings = actor_lists[1]
+
+            def temperature_objective(log_alpha):
+                return losses.temperature_loss(log_alpha, pi.node_log_prob, agent.target_entropy)
+
+            with torch.enable_grad():
+                alpha_grad, t_loss = grad_and_value(temperature_objective)(log_alpha.detach())
+            _adam_([log_alpha], [alpha_grad], *alpha_state, alpha_settings)
+
+        # Polyak averaging of the target networks.
+        if agent.value is None:
+            torch._foreach_lerp_(list(agent.critic_target.parameters()), list(agent.critic.parameters()), cfg.tau)
+        else:
+            torch._foreach_lerp_(list(agent.value_target.parameters()), list(agent.value.parameters()), cfg.tau)
+    return total_critic, q_loss, v_loss, q, a_loss, t_loss, pi.log_prob, pi.node_log_prob
+
+
+@functools.cache
+def compiled() -> Callable:
+    """`update` compiled once per process (dynamo specialises it per agent). fullgraph: a graph break
+    is an error, not a silently slower half-eager update."""
+    import torch._inductor.config as inductor_config
+
+    # Draw the actor's noise with aten's generator so compiled and eager runs sample alike (and a
+    # checkpoint's RNG state means the same in both). Process-wide, like the next setting.
+    inductor_config.fallback_random = True
+    # AOTAutograd's graph CSE merges two identical `randn_like` calls into one draw: with the paper
+    # preset, the V target's actor sample and the actor loss's sample (same observations, same
+    # weights) would share their noise, where eager mode draws twice.
+    torch._functorch.config.cse = False
+    # Every agent (tests, benchmarks, `bsn compare` in one process) is one more compiled entry;
+    # past the default 8, dynamo would fall back to eager.
+    torch._dynamo.config.recompile_limit = max(torch._dynamo.config.recompile_limit, 64)
+    return torch.compile(update, fullgraph=True)
