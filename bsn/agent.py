@@ -132,6 +132,9 @@ class BSACAgent(nn.Module):
         critic_params = list(self.critic.parameters()) + (list(self.value.parameters()) if self.value else [])
         self.critic_opt = _adam(critic_params, cfg.critic_lr)
         self._actor_step, self._critic_step = _FusedAdamStep(self.actor_opt), _FusedAdamStep(self.critic_opt)
+        # train.compile: set when torch.compile failed at the first update (the update then runs eagerly)
+        self.compile_error: str | None = None
+        self._compiled = False
         if cfg.precision == "bfloat16":
             for module in self.modules():
                 if isinstance(module, EnsembleMLP):
@@ -194,10 +197,19 @@ class BSACAgent(nn.Module):
     def update(self, batch: Batch, want_metrics: bool = False) -> tuple[torch.Tensor, dict[str, float]]:
         """One gradient step on critics, actor and temperature. Returns (sum of losses, metrics)."""
         cfg, alpha = self.cfg, self.alpha
-        if cfg.compile:  # the same update as one compiled graph (bsn/compiled_update.py)
+        outputs = None
+        if cfg.compile and self.compile_error is None:  # the same update as one compiled graph
             lists = compiled_update.adam_lists(self.critic_opt), compiled_update.adam_lists(self.actor_opt)
-            outputs = compiled_update.compiled()(self, batch, alpha, *lists)
-        else:
+            try:
+                outputs = compiled_update.compiled()(self, batch, alpha, *lists)
+            except Exception as err:  # e.g. no C++ compiler for Inductor: train on, eagerly
+                if self._compiled:
+                    raise  # it compiled and ran before: a real error, not a missing toolchain
+                self.compile_error = (
+                    f"{type(err).__name__}: {str(err).strip().splitlines()[0] if str(err).strip() else ''}"
+                )
+            self._compiled = outputs is not None
+        if outputs is None:
             outputs = self._eager_update(batch, alpha)
         total_critic, q_loss, v_loss, q, a_loss, t_loss, log_prob, node_log_prob = outputs
         check = (total_critic + a_loss + t_loss).detach()

@@ -129,12 +129,18 @@ class Trainer:
             with bar:
                 while self.step < self.total_steps:
                     self._env_step()
-                    if compile_pending and self.step >= self.cfg.learning_starts:
+                    first_compiled = compile_pending and self.step >= self.cfg.learning_starts
+                    if first_compiled:
                         log(
-                            "compiling the update with torch.compile (once per run: seconds, up to ~30 s with a cold cache)"
+                            "compiling the update with torch.compile (once per run: seconds, up to ~40 s with a cold cache)"
                         )
                         compile_pending = False
                     metrics = self._learn()
+                    if first_compiled and self.agent.compile_error:
+                        log(
+                            f"torch.compile failed ({self.agent.compile_error}); training goes on in eager mode, "
+                            "same algorithm, slower (set train.compile=false to skip the attempt)"
+                        )
                     step = self.step
                     self.wall_time = time.perf_counter() - started
                     if step % self.cfg.log_every == 0 or step == self.total_steps:

@@ -175,6 +175,7 @@ def test_compiled_update_equals_eager(case):
         torch.testing.assert_close(check_c, check_e, rtol=tol, atol=tol)
         assert metrics_c.keys() == metrics_e.keys()
     assert counters["stats"]["unique_graphs"] >= graphs_before + 1  # the update really compiled (one graph)
+    assert compiled.compile_error is None
     for (name, p), q in zip(compiled.named_parameters(), eager.parameters(), strict=True):
         torch.testing.assert_close(p, q, rtol=tol, atol=tol, msg=name)
     assert not torch.equal(eager.critic.net.weights[0], make_agent(spec_name, trunk, **train).critic.net.weights[0])
@@ -183,6 +184,63 @@ def test_compiled_update_equals_eager(case):
     twin.update(batches(1, action_dim=action_dim)[0])
     assert all(torch.equal(v, before[k]) for k, v in compiled.state_dict().items())
     assert not torch.equal(twin.critic.net.weights[0], compiled.critic.net.weights[0])
+
+
+def test_compiled_and_eager_runs_resume_each_other():
+    """The compiled update keeps its optimiser state in the agent's torch.optim.Adam objects, so a
+    checkpoint of a compiled run resumes eagerly (and back) with the same Adam moments and steps."""
+    eager, compiled = make_agent("walker2d_5p", alpha_lr=1e-2), make_agent("walker2d_5p", alpha_lr=1e-2, compile=True)
+    compiled.load_state_dict(eager.state_dict())
+    data = batches(4, action_dim=6)
+    for i, batch in enumerate(data[:2]):
+        torch.manual_seed(i)
+        eager.update(batch)
+        torch.manual_seed(i)
+        compiled.update(batch)
+    # Swap: each continues from the other's training state.
+    from_compiled, from_eager = (
+        make_agent("walker2d_5p", alpha_lr=1e-2),
+        make_agent("walker2d_5p", alpha_lr=1e-2, compile=True),
+    )
+    from_compiled.load_training_state(copy.deepcopy(compiled.training_state()))
+    from_eager.load_training_state(copy.deepcopy(eager.training_state()))
+    steps = [s["step"].item() for s in from_compiled.actor_opt.state.values()]
+    assert steps and set(steps) == {2.0}
+    for i, batch in enumerate(data[2:]):
+        torch.manual_seed(10 + i)
+        from_compiled.update(batch)
+        torch.manual_seed(10 + i)
+        from_eager.update(batch)
+    for (name, p), q in zip(from_compiled.named_parameters(), from_eager.parameters(), strict=True):
+        torch.testing.assert_close(p, q, rtol=1e-5, atol=1e-5, msg=name)
+    for opt_a, opt_b in (
+        (from_compiled.actor_opt, from_eager.actor_opt),
+        (from_compiled.critic_opt, from_eager.critic_opt),
+    ):
+        for sa, sb in zip(opt_a.state.values(), opt_b.state.values(), strict=True):
+            assert sa["step"].item() == sb["step"].item() == 4.0
+            torch.testing.assert_close(sa["exp_avg_sq"], sb["exp_avg_sq"], rtol=1e-4, atol=1e-9)
+
+
+def test_a_failed_compilation_falls_back_to_the_eager_update(monkeypatch):
+    from bsn import compiled_update
+
+    def no_compiler():
+        def fail(*args):
+            raise RuntimeError("InvalidCxxCompiler: No working C++ compiler found\nmore detail")
+
+        return fail
+
+    monkeypatch.setattr(compiled_update, "compiled", no_compiler)
+    eager, compiled = make_agent("hopper_3p"), make_agent("hopper_3p", compile=True)
+    compiled.load_state_dict(eager.state_dict())
+    for batch in batches(2):
+        torch.manual_seed(1)
+        check_e, _ = eager.update(batch)
+        torch.manual_seed(1)
+        check_c, _ = compiled.update(batch)
+        assert torch.equal(check_c, check_e)
+    assert compiled.compile_error == "RuntimeError: InvalidCxxCompiler: No working C++ compiler found"
 
 
 def test_cached_fused_adam_step_equals_torch_adam_and_survives_a_reload():
