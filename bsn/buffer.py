@@ -28,14 +28,18 @@ class ReplayBuffer:
         self.pos = 0
         self.size = 0
         self.generator = torch.Generator().manual_seed(seed)
+        # NumPy views of the same memory: a row write through them costs a fraction of torch indexing,
+        # which matters once per environment step. Loading a checkpoint writes in place, so they stay valid.
+        self._rows = [getattr(self, f).numpy() for f in self.FIELDS]
 
     def add(self, obs, action, reward: float, next_obs, done: bool) -> None:
         i = self.pos
-        self.obs[i] = torch.as_tensor(obs)
-        self.action[i] = torch.as_tensor(action)
-        self.reward[i] = float(reward)
-        self.next_obs[i] = torch.as_tensor(next_obs)
-        self.done[i] = float(done)
+        obs_rows, action_rows, rewards, next_obs_rows, dones = self._rows
+        obs_rows[i] = obs
+        action_rows[i] = action
+        rewards[i] = reward
+        next_obs_rows[i] = next_obs
+        dones[i] = float(done)
         self.pos = (i + 1) % self.capacity
         self.size = min(self.size + 1, self.capacity)
 

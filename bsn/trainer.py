@@ -102,6 +102,7 @@ class Trainer:
             raise TrainingError("the spec's actuators do not match the env's action space")
         torch.manual_seed(seed)
         self.agent = BSACAgent(self.graph, obs_dim, spec.policy, self.cfg)
+        self._centre, self._half_range = self.agent.actor.centre.numpy(), self.agent.actor.half_range.numpy()
         self.buffer = ReplayBuffer(min(self.cfg.buffer_size, total_steps), obs_dim, self.graph.action_dim, seed=seed)
         self.rng = np.random.default_rng(seed)  # random warm-up actions
         self.step = self.episodes = self.updates = 0
@@ -164,7 +165,7 @@ class Trainer:
         else:
             obs = torch.as_tensor(self.obs, dtype=torch.float32).unsqueeze(0)
             action = self.agent.actor.act(obs, deterministic=False)[0].numpy()
-        env_action = self.agent.actor.to_env(torch.as_tensor(action)).numpy()
+        env_action = self._centre + self._half_range * action  # actor.to_env, in NumPy (once per step)
         next_obs, reward, terminated, truncated, _ = self.env.step(env_action)
         # Bootstrap through time-limit truncation (the state is not terminal) unless the preset says otherwise.
         done = terminated or (truncated and not cfg.bootstrap_on_truncation)
