@@ -170,6 +170,13 @@ class BSACAgent(nn.Module):
             t_loss = losses.temperature_loss(self.log_alpha, pi.node_log_prob, self.target_entropy)
         return a_loss, t_loss, pi.log_prob, pi.node_log_prob
 
+    def update_targets(self) -> None:
+        """Polyak averaging of the target networks (call under no_grad)."""
+        if self.value is None:
+            torch._foreach_lerp_(list(self.critic_target.parameters()), list(self.critic.parameters()), self.cfg.tau)
+        else:
+            torch._foreach_lerp_(list(self.value_target.parameters()), list(self.value.parameters()), self.cfg.tau)
+
     def _eager_update(self, batch: Batch, alpha: torch.Tensor):
         total_critic, q_loss, v_loss, q = self._critic_losses(batch, alpha)
         self.critic_opt.zero_grad(set_to_none=True)
@@ -184,14 +191,8 @@ class BSACAgent(nn.Module):
         self._actor_step()
         self.critic.requires_grad_(True)
 
-        # Polyak averaging of the target networks.
         with torch.no_grad():
-            if self.value is None:
-                torch._foreach_lerp_(
-                    list(self.critic_target.parameters()), list(self.critic.parameters()), self.cfg.tau
-                )
-            else:
-                torch._foreach_lerp_(list(self.value_target.parameters()), list(self.value.parameters()), self.cfg.tau)
+            self.update_targets()
         return total_critic, q_loss, v_loss, q, a_loss, t_loss, log_prob, node_log_prob
 
     def update(self, batch: Batch, want_metrics: bool = False) -> tuple[torch.Tensor, dict[str, float]]:

@@ -88,20 +88,17 @@ def update(agent, batch, alpha: torch.Tensor, critic_lists, actor_lists):
     n_critic = len(critic_names)
 
     def critic_objective(params):
-        q = functional_call(
-            agent.critic, dict(zip(critic_names, params[:n_critic], strict=True)), (batch.obs, batch.action)
-        )
-        q_loss = ((q - target) ** 2).mean(1).sum()
+        def critic(obs, action):  # Q with the weights being differentiated
+            return functional_call(agent.critic, dict(zip(critic_names, params[:n_critic], strict=True)), (obs, action))
+
+        q_loss, q = losses.critic_loss(critic, batch, target)
         v_loss = torch.zeros(())
         if agent.value is not None:
-            with torch.no_grad():
-                pi = agent.actor(batch.obs)
-                q_pi = functional_call(
-                    agent.critic, dict(zip(critic_names, params[:n_critic], strict=True)), (batch.obs, pi.action)
-                )
-                v_target = q_pi.min(0).values - losses.entropy_term(pi.node_log_prob, alpha, cfg.entropy)
-            v = functional_call(agent.value, dict(zip(value_names, params[n_critic:], strict=True)), (batch.obs,))
-            v_loss = ((v - v_target) ** 2).mean()
+
+            def value(obs):
+                return functional_call(agent.value, dict(zip(value_names, params[n_critic:], strict=True)), (obs,))
+
+            v_loss = losses.value_loss(value, critic, agent.actor, batch.obs, alpha, cfg.entropy)
         return q_loss + v_loss, (q_loss, v_loss, q)
 
     critic_grads, (total_critic, (q_loss, v_loss, q)) = grad_and_value(critic_objective, has_aux=True)(
@@ -133,11 +130,7 @@ def update(agent, batch, alpha: torch.Tensor, critic_lists, actor_lists):
                 alpha_grad, t_loss = grad_and_value(temperature_objective)(log_alpha.detach())
             _adam_([log_alpha], [alpha_grad], *alpha_state, alpha_settings)
 
-        # Polyak averaging of the target networks.
-        if agent.value is None:
-            torch._foreach_lerp_(list(agent.critic_target.parameters()), list(agent.critic.parameters()), cfg.tau)
-        else:
-            torch._foreach_lerp_(list(agent.value_target.parameters()), list(agent.value.parameters()), cfg.tau)
+        agent.update_targets()
     return total_critic, q_loss, v_loss, q, a_loss, t_loss, pi.log_prob, pi.node_log_prob
 
 
