@@ -3,6 +3,7 @@
 The update reads like SAC (CleanRL's sac_continuous_action): targets without
 grad, twin-critic regression, actor loss through the reparameterised joint sample,
 temperature loss, Polyak averaging. A one-tactic graph makes it exactly SAC.
+`train.compile` runs the same update as one compiled graph (bsn/compiled_update.py).
 """
 
 from __future__ import annotations
