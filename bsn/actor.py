@@ -157,7 +157,14 @@ class FactorizedActor(nn.Module):
                 out_index.append(g * out_max + j)
                 act_index.append(a)
         block = EnsembleMLP(
-            len(names), context_dim, c_max, layers, 2 * out_max, act, fan_in=[context_dim + len(c) for c in conds]
+            len(names),
+            context_dim,
+            c_max,
+            layers,
+            2 * out_max,
+            act,
+            fan_in=[context_dim + len(c) for c in conds],
+            features_in=self.encoder is not None,  # heads read the shared encoder's features
         )
         self.blocks.append(block)
         return _Group(

@@ -8,10 +8,12 @@ stored as one [in, n*h] matrix (the layout codegen and checkpoints rely on) and
 applied as a baddbmm over the members; every later layer is a baddbmm too. Twin
 critics are n=2; the tactics of one topological level are n=len(level).
 
-`compute_dtype = torch.bfloat16` runs the hidden-to-hidden layers (the big
-square matmuls) in bf16 from float32 master weights, the usual mixed-precision
-recipe: the first layer (small fan-in) and the output layer (Q-values, means)
-stay float32, so what the losses see keeps float32 resolution.
+`compute_dtype = torch.bfloat16` runs the wide layers (fan-in and fan-out both at
+least LOW_PRECISION_MIN_WIDTH: the hidden-to-hidden matmuls, a shared encoder's
+feature layer, and with `features_in` the first layer of heads reading those
+features) in bf16 from float32 master weights, the usual mixed-precision recipe.
+Layers on raw observations and actions, and narrow outputs (Q-values, means), stay
+float32, so what the losses see keeps float32 resolution.
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ import math
 
 import torch
 from torch import nn
+
+LOW_PRECISION_MIN_WIDTH = 64  # narrower layers gain nothing from bf16 matmuls and would lose precision
 
 ACTIVATIONS = {
     "relu": nn.functional.relu,
@@ -42,8 +46,10 @@ class EnsembleMLP(nn.Module):
         out: int,
         activation: str = "relu",
         fan_in: list[int] | None = None,
+        features_in: bool = False,
     ):
         super().__init__()
+        self.features_in = features_in  # the shared input is learned features (bf16 may read it), not raw data
         self.n, self.shared_in, self.member_in, self.out = n, shared_in, member_in, out
         self.act = ACTIVATIONS[activation]
         h0 = hidden[0] if hidden else out  # no hidden layers: a single (batched) linear map
@@ -81,22 +87,24 @@ class EnsembleMLP(nn.Module):
         """shared: [B, shared_in]; member: [n, B, member_in] or None. `full_precision` ignores
         compute_dtype (acting on one observation, where casts would cost more than bf16 saves)."""
         batch = shared.shape[0]
+        low = None if full_precision or self.compute_dtype == torch.float32 else self.compute_dtype
         # The first layer as one baddbmm straight into [n, B, h]: the stored [in, n*h] weight seen as
         # [n, in, h], the shared input broadcast over members (no [B, n*h] -> [n, B, h] transpose copy).
         w_first = self.w_shared.view(self.shared_in, self.n, -1).transpose(0, 1)
-        h = _affine(self.b_in, shared.expand(self.n, batch, self.shared_in), w_first)
+        h = _layer(self.b_in, shared.expand(self.n, batch, self.shared_in), w_first, low if self.features_in else None)
         if self.w_member is not None and member is not None:
-            h = h + torch.bmm(member, self.w_member)
-        n_layers = len(self.weights)
-        low = None if full_precision or self.compute_dtype == torch.float32 else self.compute_dtype
+            h = h + torch.bmm(member, self.w_member)  # parents' actions: narrow, always float32
         act = traced_activation(self.act)
-        for i, (w, b) in enumerate(zip(self.weights, self.biases, strict=True)):
-            h = act(h)
-            if low is not None and i < n_layers - 1:  # hidden -> hidden: the low-precision matmul
-                h = _affine(b.to(low), h.to(low), w.to(low))
-            else:
-                h = _affine(b, h.float(), w)
-        return h
+        for w, b in zip(self.weights, self.biases, strict=True):
+            h = _layer(b, act(h), w, low)
+        return h.float()
+
+
+def _layer(bias: torch.Tensor, x: torch.Tensor, weight: torch.Tensor, low: torch.dtype | None) -> torch.Tensor:
+    """bias + x @ weight, in `low` precision if given and the layer is wide (see the module docstring)."""
+    if low is not None and min(weight.shape[-2:]) >= LOW_PRECISION_MIN_WIDTH:
+        return _affine(bias.to(low), x.to(low), weight.to(low))
+    return _affine(bias, x.float(), weight)
 
 
 def _affine(bias: torch.Tensor, x: torch.Tensor, weight: torch.Tensor) -> torch.Tensor:

@@ -14,11 +14,11 @@ from conftest import SPECS
 OBS_DIM = 11
 
 
-def make_agent(spec_name: str = "hopper_3p", trunk: str = "separate", **train) -> BSACAgent:
+def make_agent(spec_name: str = "hopper_3p", trunk: str = "separate", hidden: int = 32, **train) -> BSACAgent:
     spec = bsn.load_spec(SPECS / f"{spec_name}.yaml")
-    spec.policy.hidden = [32, 32]
+    spec.policy.hidden = [hidden, hidden]
     spec.policy.trunk = trunk
-    spec.train.critic_hidden = [32, 32]
+    spec.train.critic_hidden = [hidden, hidden]
     for key, value in train.items():
         setattr(spec.train, key, value)
     torch.manual_seed(0)
@@ -108,9 +108,11 @@ def test_checkpoint_with_a_separate_temperature_optimiser_still_resumes():
         assert torch.equal(p, q)
 
 
-def test_bfloat16_matmuls_track_float32_and_keep_float32_weights():
-    fp32 = make_agent("walker2d_5p")
-    bf16 = make_agent("walker2d_5p", precision="bfloat16")
+@pytest.mark.parametrize("trunk", ["separate", "shared"])
+def test_bfloat16_matmuls_track_float32_and_keep_float32_weights(trunk):
+    # 64 wide: narrower layers stay float32 under bf16 (networks.LOW_PRECISION_MIN_WIDTH)
+    fp32 = make_agent("walker2d_5p", trunk, hidden=64)
+    bf16 = make_agent("walker2d_5p", trunk, hidden=64, precision="bfloat16")
     bf16.load_state_dict(fp32.state_dict())
     obs = torch.randn(256, OBS_DIM, generator=torch.Generator().manual_seed(2))
     noise = torch.randn(256, 6, generator=torch.Generator().manual_seed(3))
@@ -147,12 +149,15 @@ COMPILE_CASES = {
         1e-5,
     ),
     # per-tactic temperatures with bf16 matmuls (compiled casts fuse differently: bf16 tolerance)
+    # (64 wide: narrower layers stay float32 under bf16)
     "walker2d_5p-per_node-bf16": (
         "walker2d_5p",
         "separate",
-        {"temperature": "per_node", "precision": "bfloat16"},
+        {"temperature": "per_node", "precision": "bfloat16", "hidden": 64},
         2e-2,
     ),
+    # bf16 in the shared encoder's feature layer and the heads reading it
+    "walker2d_5p-shared-bf16": ("walker2d_5p", "shared", {"precision": "bfloat16", "hidden": 64}, 2e-2),
 }
 
 
