@@ -143,9 +143,10 @@ class TrainConfig(_Strict):
     utd_ratio: PositiveInt = Field(1, description="Gradient updates per environment step.")
     precision: Literal["float32", "bfloat16"] = Field(
         "float32",
-        description="Precision of the hidden-to-hidden matrix products while training. 'bfloat16' runs them "
-        "on the CPU's bf16 matrix units; weights, optimiser state, input and output layers and losses stay "
-        "float32. Saved policies always evaluate and export in float32.",
+        description="Precision of the wide matrix products of the update (layers at least 64 wide on both "
+        "sides: hidden-to-hidden, and a shared encoder's features with the heads reading them). 'bfloat16' "
+        "runs them on the CPU's bf16 matrix units; weights, optimiser state, layers on observations and "
+        "actions, outputs and losses stay float32. Acting, evaluation and export are always float32.",
     )
     compile: bool = Field(
         False,
