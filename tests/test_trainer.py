@@ -90,6 +90,25 @@ def test_interrupted_and_resumed_equals_straight_through(write_spec, tmp_path, m
     assert read_csv(straight.run_dir / "evaluations.csv") == read_csv(resumed.run_dir / "evaluations.csv")
 
 
+def test_a_failed_compilation_is_reported_and_training_goes_on_eagerly(write_spec, tmp_path, monkeypatch):
+    from bsn import compiled_update
+
+    def broken_toolchain():
+        def fail(*args):
+            raise RuntimeError("InvalidCxxCompiler: No working C++ compiler found")
+
+        return fail
+
+    monkeypatch.setattr(compiled_update, "compiled", broken_toolchain)
+    messages = []
+    fallback = run_tiny(write_spec, tmp_path, "fallback", overrides=["train.compile=true"], log=messages.append)
+    eager = run_tiny(write_spec, tmp_path, "eager")
+    failed = [m for m in messages if "torch.compile failed" in m]
+    assert len(failed) == 1 and "No working C++ compiler" in failed[0] and "eager mode" in failed[0]
+    assert fallback.status == "finished" and fallback.step == 300
+    assert rows_without_time(fallback.run_dir / "metrics.csv") == rows_without_time(eager.run_dir / "metrics.csv")
+
+
 def test_checkpoints_load_weights_only_and_corruption_is_reported(write_spec, tmp_path):
     run = run_tiny(write_spec, tmp_path, "a")
     found = checkpoint.checkpoints(run.run_dir / "checkpoints")
