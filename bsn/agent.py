@@ -203,7 +203,10 @@ class BSACAgent(nn.Module):
         if cfg.compile and self.compile_error is None:  # the same update as one compiled graph
             lists = compiled_update.adam_lists(self.critic_opt), compiled_update.adam_lists(self.actor_opt)
             try:
-                outputs = compiled_update.compiled()(self, batch, alpha, *lists)
+                # Gradients come from torch.func inside; outside, no_grad makes it an inference graph
+                # (no autograd graph around it, nothing saved for a backward that never runs).
+                with torch.no_grad():
+                    outputs = compiled_update.compiled()(self, batch, alpha, *lists)
             except Exception as err:  # e.g. no C++ compiler for Inductor: train on, eagerly
                 if self._compiled:
                     raise  # it compiled and ran before: a real error, not a missing toolchain

@@ -126,8 +126,7 @@ def update(agent, batch, alpha: torch.Tensor, critic_lists, actor_lists):
             def temperature_objective(log_alpha):
                 return losses.temperature_loss(log_alpha, pi.node_log_prob, agent.target_entropy)
 
-            with torch.enable_grad():
-                alpha_grad, t_loss = grad_and_value(temperature_objective)(log_alpha.detach())
+            alpha_grad, t_loss = grad_and_value(temperature_objective)(log_alpha.detach())
             _adam_([log_alpha], [alpha_grad], *alpha_state, alpha_settings)
 
         agent.update_targets()
