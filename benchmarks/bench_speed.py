@@ -8,7 +8,7 @@ per step, batch 256, 256x256 networks, for bsn SAC (hopper_1p), bsn BSAC (hopper
 and SB3 SAC, with the same number of torch threads, advanced in interleaved rounds of
 --chunk steps (the median round counts); prints the ratios to SB3.
 Each bsn row is repeated with `train.precision: bfloat16`, with `train.compile: true`
-(torch.compile of the losses; its one-off compilation happens before timing and is printed),
+(torch.compile of the whole update; its one-off compilation happens before timing and is printed),
 and with both.
 Part 2: time of one update for walker2d_5p (separate and shared trunks) against
 walker2d_1p, beside the ratio of their floating-point operations (counted by
@@ -55,6 +55,8 @@ class BsnRunner:
         start = time.perf_counter()
         self.run(1)
         self.first_update_s = time.perf_counter() - start  # includes the compilation, if any
+        if self.trainer.agent.compile_error:  # a "compiled" row must not time the eager fallback
+            raise SystemExit(f"torch.compile failed: {self.trainer.agent.compile_error}")
         self.run(20)  # a few updates so allocators settle
 
     def run(self, steps: int) -> None:

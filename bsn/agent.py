@@ -207,12 +207,14 @@ class BSACAgent(nn.Module):
                 # (no autograd graph around it, nothing saved for a backward that never runs).
                 with torch.no_grad():
                     outputs = compiled_update.compiled()(self, batch, alpha, *lists)
-            except Exception as err:  # e.g. no C++ compiler for Inductor: train on, eagerly
+            except torch._dynamo.exc.BackendCompilerFailed as err:  # e.g. no C++ compiler: train on eagerly
                 if self._compiled:
                     raise  # it compiled and ran before: a real error, not a missing toolchain
-                self.compile_error = (
-                    f"{type(err).__name__}: {str(err).strip().splitlines()[0] if str(err).strip() else ''}"
-                )
+                # Raised while compiling, before the graph ran: nothing has been updated yet. Graph
+                # breaks and other dynamo errors are bsn bugs and propagate.
+                cause = getattr(err, "inner_exception", None) or err
+                text = str(cause).strip()
+                self.compile_error = f"{type(cause).__name__}: {text.splitlines()[0] if text else ''}"
             self._compiled = outputs is not None
         if outputs is None:
             outputs = self._eager_update(batch, alpha)

@@ -32,6 +32,8 @@ def adam_lists(opt: torch.optim.Optimizer) -> list[tuple[list, list, list, list,
     the way torch.optim.Adam does at its first step. Built per call: a loaded checkpoint replaces the
     state tensors."""
     lists = []
+    # Unlike torch's Adam, every parameter is stepped (a parameter without a gradient would get a zero
+    # one); in BSAC every parameter of both optimisers is reached by its loss.
     for group in opt.param_groups:
         if group["amsgrad"] or group["weight_decay"] or group["maximize"] or group.get("decoupled_weight_decay"):
             raise ValueError("the compiled update implements plain Adam only (no amsgrad, weight decay, maximize)")
@@ -76,6 +78,7 @@ def update(agent, batch, alpha: torch.Tensor, critic_lists, actor_lists):
     cfg = agent.cfg
     critic_names = [n for n, _ in agent.critic.named_parameters()]
     value_names = [n for n, _ in agent.value.named_parameters()] if agent.value is not None else []
+    assert len(critic_lists) == 1 and len(actor_lists) == 1 + agent.tunes_alpha, "unexpected optimiser groups"
     (critic_params, *critic_state, critic_settings) = critic_lists[0]  # one group: Q (and V) weights
 
     # -- critics (and V for the paper preset) --------------------------------------
@@ -137,16 +140,14 @@ def update(agent, batch, alpha: torch.Tensor, critic_lists, actor_lists):
 def compiled() -> Callable:
     """`update` compiled once per process (dynamo specialises it per agent). fullgraph: a graph break
     is an error, not a silently slower half-eager update."""
-    import torch._inductor.config as inductor_config
-
-    # Draw the actor's noise with aten's generator so compiled and eager runs sample alike (and a
-    # checkpoint's RNG state means the same in both). Process-wide, like the next setting.
-    inductor_config.fallback_random = True
     # AOTAutograd's graph CSE merges two identical `randn_like` calls into one draw: with the paper
     # preset, the V target's actor sample and the actor loss's sample (same observations, same
-    # weights) would share their noise, where eager mode draws twice.
+    # weights) would share their noise, where eager mode draws twice. Process-wide (the setting is
+    # read when any graph compiles); other graphs only lose that one optimisation.
     torch._functorch.config.cse = False
     # Every agent (tests, benchmarks, `bsn compare` in one process) is one more compiled entry;
-    # past the default 8, dynamo would fall back to eager.
+    # past the default 8, dynamo would stop compiling. Process-wide, like the CSE setting above.
     torch._dynamo.config.recompile_limit = max(torch._dynamo.config.recompile_limit, 64)
-    return torch.compile(update, fullgraph=True)
+    # fallback_random: draw the actor's noise with aten's generator, so compiled and eager runs sample
+    # alike (and a checkpoint's RNG state means the same in both).
+    return torch.compile(update, fullgraph=True, options={"fallback_random": True})

@@ -130,7 +130,7 @@ class Trainer:
             with bar:
                 while self.step < self.total_steps:
                     self._env_step()
-                    first_compiled = compile_pending and self.step >= self.cfg.learning_starts
+                    first_compiled = compile_pending and self._learning()  # (a resumed run may refill first)
                     if first_compiled:
                         log(
                             "compiling the update with torch.compile (once per run: seconds, up to ~40 s with a cold cache)"
@@ -180,9 +180,13 @@ class Trainer:
             next_obs, _ = self.env.reset()
         self.obs = next_obs
 
+    def _learning(self) -> bool:
+        """Does this step update the networks?"""
+        return self.step >= self.cfg.learning_starts and len(self.buffer) >= self.cfg.batch_size
+
     def _learn(self) -> dict[str, float]:
         cfg = self.cfg
-        if self.step < cfg.learning_starts or len(self.buffer) < cfg.batch_size:
+        if not self._learning():
             return {}
         metrics: dict[str, float] = {}
         for k in range(cfg.utd_ratio):

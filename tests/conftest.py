@@ -31,3 +31,18 @@ def write_spec(tmp_path):
         return path
 
     return write
+
+
+def broken_toolchain():
+    """Stands in for bsn.compiled_update.compiled on a machine without a C++ compiler: the compiled
+    update raises what torch.compile raises there, at its first call."""
+    from torch._dynamo.exc import BackendCompilerFailed
+    from torch._inductor.exc import InvalidCxxCompiler
+
+    def inductor(*args):
+        pass
+
+    def fail(*args):
+        raise BackendCompilerFailed(inductor, InvalidCxxCompiler(), None)
+
+    return fail

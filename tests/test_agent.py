@@ -9,7 +9,7 @@ import bsn
 from bsn import losses
 from bsn.agent import BSACAgent
 from bsn.buffer import Batch
-from conftest import SPECS
+from conftest import SPECS, broken_toolchain
 
 OBS_DIM = 11
 
@@ -224,19 +224,15 @@ def test_compiled_and_eager_runs_resume_each_other():
     ):
         for sa, sb in zip(opt_a.state.values(), opt_b.state.values(), strict=True):
             assert sa["step"].item() == sb["step"].item() == 4.0
+            torch.testing.assert_close(sa["exp_avg"], sb["exp_avg"], rtol=1e-4, atol=1e-7)
             torch.testing.assert_close(sa["exp_avg_sq"], sb["exp_avg_sq"], rtol=1e-4, atol=1e-9)
+    assert compiled.compile_error is None and from_eager.compile_error is None and from_eager._compiled
 
 
 def test_a_failed_compilation_falls_back_to_the_eager_update(monkeypatch):
     from bsn import compiled_update
 
-    def no_compiler():
-        def fail(*args):
-            raise RuntimeError("InvalidCxxCompiler: No working C++ compiler found\nmore detail")
-
-        return fail
-
-    monkeypatch.setattr(compiled_update, "compiled", no_compiler)
+    monkeypatch.setattr(compiled_update, "compiled", broken_toolchain)
     eager, compiled = make_agent("hopper_3p"), make_agent("hopper_3p", compile=True)
     compiled.load_state_dict(eager.state_dict())
     for batch in batches(2):
@@ -245,7 +241,21 @@ def test_a_failed_compilation_falls_back_to_the_eager_update(monkeypatch):
         torch.manual_seed(1)
         check_c, _ = compiled.update(batch)
         assert torch.equal(check_c, check_e)
-    assert compiled.compile_error == "RuntimeError: InvalidCxxCompiler: No working C++ compiler found"
+    assert compiled.compile_error.startswith("InvalidCxxCompiler: No working C++ compiler found")
+
+
+def test_a_graph_break_is_an_error_not_a_fallback(monkeypatch):
+    """Only a failing compiler backend falls back; anything else dynamo raises is a bsn bug."""
+    from torch._dynamo.exc import Unsupported
+
+    from bsn import compiled_update
+
+    def graph_break(*args):
+        raise Unsupported("a graph break in the update")
+
+    monkeypatch.setattr(compiled_update, "compiled", lambda: graph_break)
+    with pytest.raises(Unsupported):
+        make_agent("hopper_3p", compile=True).update(batches(1)[0])
 
 
 def test_cached_fused_adam_step_equals_torch_adam_and_survives_a_reload():

@@ -8,7 +8,7 @@ import torch
 from bsn import checkpoint
 from bsn.run_dir import read_csv
 from bsn.trainer import Trainer, TrainingError, resume, train
-from conftest import TINY_HOPPER
+from conftest import TINY_HOPPER, broken_toolchain
 
 TINY = (
     TINY_HOPPER
@@ -73,6 +73,7 @@ def test_interrupted_and_resumed_equals_straight_through(write_spec, tmp_path, m
     messages = []
     straight = run_tiny(write_spec, tmp_path, "straight", overrides=overrides, log=messages.append)
     assert any("compiling the update" in m for m in messages) == compiled
+    assert not any("torch.compile failed" in m for m in messages)
     original = Trainer._env_step
 
     def interrupt_at_220(self):
@@ -92,12 +93,6 @@ def test_interrupted_and_resumed_equals_straight_through(write_spec, tmp_path, m
 
 def test_a_failed_compilation_is_reported_and_training_goes_on_eagerly(write_spec, tmp_path, monkeypatch):
     from bsn import compiled_update
-
-    def broken_toolchain():
-        def fail(*args):
-            raise RuntimeError("InvalidCxxCompiler: No working C++ compiler found")
-
-        return fail
 
     monkeypatch.setattr(compiled_update, "compiled", broken_toolchain)
     messages = []
