@@ -10,8 +10,8 @@ and SB3 SAC, with the same number of torch threads, advanced in interleaved roun
 Each bsn row is repeated with `train.precision: bfloat16`, with `train.compile: true`
 (torch.compile of the whole update; its one-off compilation happens before timing and is printed),
 and with both.
-Part 2: time of one update for walker2d_5p (separate and shared trunks) against
-walker2d_1p, beside the ratio of their floating-point operations (counted by
+Part 2: time of one update for walker2d_5p (separate and shared trunks, and the shared
+trunk with 32-wide heads) against walker2d_1p, beside the ratio of their floating-point operations (counted by
 torch.utils.flop_counter on the same update, eagerly), in eager and compiled mode.
 Part 3: float32 against bfloat16 matmuls at 1024x1024, where the matmuls dominate.
 """
@@ -112,6 +112,7 @@ class UpdateRunner:
         obs_dim: int = 17,
         hidden: int | None = None,
         compile: bool = False,
+        head_hidden: int | None = None,
     ):
         from torch.utils.flop_counter import FlopCounterMode
 
@@ -121,6 +122,8 @@ class UpdateRunner:
         spec.train.compile = compile
         if hidden:
             spec.policy.hidden = spec.train.critic_hidden = [hidden, hidden]
+        if head_hidden:
+            spec.policy.head_hidden = [head_hidden]
         graph = bsn.resolve(spec)
         torch.manual_seed(0)
         self.agent = BSACAgent(graph, obs_dim, spec.policy, spec.train)
@@ -178,10 +181,18 @@ def main() -> None:
     print("|---|---:|---:|---:|---:|")
     modes = {"": ("float32", False), ", compiled": ("float32", True), ", compiled, bf16": ("bfloat16", True)}
     updaters, flops, base = {}, {}, {}
+    # The last row: the shared trunk with 32-wide heads (1.14x SAC-1P's FLOPs instead of 1.28x), to see
+    # how much of its cost is the heads' arithmetic and how much its sequential levels.
+    rows = [
+        ("walker2d_1p", "separate", None, "walker2d_1p"),
+        ("walker2d_5p", "separate", None, "walker2d_5p separate trunk"),
+        ("walker2d_5p", "shared", None, "walker2d_5p shared trunk"),
+        ("walker2d_5p", "shared", 32, "walker2d_5p shared trunk, 32-wide heads"),
+    ]
     for mode, (precision, compiled) in modes.items():
-        for spec_name, trunk in (("walker2d_1p", "separate"), ("walker2d_5p", "separate"), ("walker2d_5p", "shared")):
-            label = spec_name + (f" {trunk} trunk" if spec_name == "walker2d_5p" else "") + mode
-            updaters[label] = UpdateRunner(spec_name, trunk, precision, compile=compiled)
+        for spec_name, trunk, head_hidden, name in rows:
+            label = name + mode
+            updaters[label] = UpdateRunner(spec_name, trunk, precision, compile=compiled, head_hidden=head_hidden)
             # FLOPs are counted on the eager row (compiled kernels bypass the counter); each row is
             # compared with the 1P row of its own mode.
             flops[label] = flops.get(label.removesuffix(mode)) or updaters[label].flops
