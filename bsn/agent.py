@@ -206,7 +206,7 @@ class BSACAgent(nn.Module):
                 # Gradients come from torch.func inside; outside, no_grad makes it an inference graph
                 # (no autograd graph around it, nothing saved for a backward that never runs).
                 with torch.no_grad():
-                    outputs = compiled_update.compiled()(self, batch, alpha, *lists)
+                    outputs, _ = compiled_update.compiled()(self, batch, alpha, *lists)
             except torch._dynamo.exc.BackendCompilerFailed as err:  # e.g. no C++ compiler: train on eagerly
                 if self._compiled:
                     raise  # it compiled and ran before: a real error, not a missing toolchain

@@ -59,22 +59,32 @@ def adam_lists(opt: torch.optim.Optimizer) -> list[tuple[list, list, list, list,
     return lists
 
 
-def _adam_(params, grads, exp_avgs, exp_avg_sqs, steps, settings: AdamSettings) -> None:
-    """torch.optim.Adam's step (the fused CPU kernel's formula), in place."""
+def _adam_(params, grads, exp_avgs, exp_avg_sqs, steps, settings: AdamSettings) -> tuple[torch.Tensor, ...]:
+    """torch.optim.Adam's step (the fused CPU kernel's formula), in place. Returns the group's two
+    bias-correction scalars, which the compiled function must return (see `update`).
+
+    Every parameter of a group is stepped at every update, so their step counts are equal and the
+    bias corrections are computed once per group, from the first."""
     lr, beta1, beta2, eps = settings
+    t = steps[0].double() + 1  # the kernel's scalars are doubles; 0-dim, so the tensors stay float32
+    step_size = lr / (1 - beta1**t)
+    bias_correction2_sqrt = (1 - beta2**t).sqrt()
     for p, g, m, v, step in zip(params, grads, exp_avgs, exp_avg_sqs, steps, strict=True):
         step.add_(1)
-        t = step.double()  # the kernel's scalars are doubles; 0-dim, so the tensors stay float32
-        bias_correction1 = 1 - beta1**t
-        bias_correction2_sqrt = (1 - beta2**t).sqrt()
         m.lerp_(g, 1 - beta1)
         v.mul_(beta2).addcmul_(g, g, value=1 - beta2)
         denom = v.sqrt() / bias_correction2_sqrt + eps
-        p.sub_(lr / bias_correction1 * m / denom)
+        p.sub_(step_size * m / denom)
+    return step_size, bias_correction2_sqrt
 
 
 def update(agent, batch, alpha: torch.Tensor, critic_lists, actor_lists):
-    """One update of `agent` (a BSACAgent) in place; returns the losses and statistics as tensors."""
+    """One update of `agent` (a BSACAgent) in place; returns (losses and statistics as tensors, Adam's
+    bias-correction scalars).
+
+    The scalars are returned only so that Inductor stores each once: a 0-dim value that is not a
+    graph output is inlined into every loop that reads it, and in the vectorised Adam loops that
+    meant two double `pow`s per 16 elements (~0.6 ms of a 2.7 ms walker2d_1p update)."""
     cfg = agent.cfg
     critic_names = [n for n, _ in agent.critic.named_parameters()]
     value_names = [n for n, _ in agent.value.named_parameters()] if agent.value is not None else []
@@ -108,7 +118,7 @@ def update(agent, batch, alpha: torch.Tensor, critic_lists, actor_lists):
         [p.detach() for p in critic_params]
     )
     with torch.no_grad():
-        _adam_(critic_params, critic_grads, *critic_state, critic_settings)
+        adam_scalars = _adam_(critic_params, critic_grads, *critic_state, critic_settings)
 
     # -- actor and temperature, against the updated critics ---------------------------
     actor_names = [n for n, _ in agent.actor.named_parameters()]
@@ -122,7 +132,7 @@ def update(agent, batch, alpha: torch.Tensor, critic_lists, actor_lists):
     actor_grads, (a_loss, pi) = grad_and_value(actor_objective, has_aux=True)([p.detach() for p in actor_params])
     t_loss = torch.zeros(())
     with torch.no_grad():
-        _adam_(actor_params, actor_grads, *actor_state, actor_settings)
+        adam_scalars += _adam_(actor_params, actor_grads, *actor_state, actor_settings)
         if agent.tunes_alpha:  # the temperature's group: its loss reads the log-probs detached
             (log_alpha,), *alpha_state, alpha_settings = actor_lists[1]
 
@@ -130,10 +140,10 @@ def update(agent, batch, alpha: torch.Tensor, critic_lists, actor_lists):
                 return losses.temperature_loss(log_alpha, pi.node_log_prob, agent.target_entropy)
 
             alpha_grad, t_loss = grad_and_value(temperature_objective)(log_alpha.detach())
-            _adam_([log_alpha], [alpha_grad], *alpha_state, alpha_settings)
+            adam_scalars += _adam_([log_alpha], [alpha_grad], *alpha_state, alpha_settings)
 
         agent.update_targets()
-    return total_critic, q_loss, v_loss, q, a_loss, t_loss, pi.log_prob, pi.node_log_prob
+    return (total_critic, q_loss, v_loss, q, a_loss, t_loss, pi.log_prob, pi.node_log_prob), adam_scalars
 
 
 @functools.cache
