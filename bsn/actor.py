@@ -23,7 +23,7 @@ import torch
 from torch import nn
 
 from bsn.graph import StrategyGraph
-from bsn.networks import ACTIVATIONS, EnsembleMLP, traced_activation
+from bsn.networks import ACTIVATIONS, LOW_PRECISION_MIN_WIDTH, EnsembleMLP, product, traced_activation
 
 LOG_2 = math.log(2.0)
 HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
@@ -185,11 +185,28 @@ class FactorizedActor(nn.Module):
             return obs
         return traced_activation(self._encoder_act)(self.encoder(obs, full_precision=full_precision)[0])
 
-    def _dist_params(self, block: EnsembleMLP, group: _Group, context, actions, full_precision: bool = False):
+    def _head_products(self, context: torch.Tensor, full_precision: bool) -> list[torch.Tensor | None]:
+        """With the shared trunk, every head's first-layer product with the features, as one matmul
+        across levels (they all read the same features), split per block; [None, ...] otherwise.
+
+        One [B, 256] x [256, sum of heads' widths] product, and one of each in the backward pass,
+        instead of a narrow batched matmul per level and pass."""
+        if self.encoder is None:
+            return [None] * len(self.blocks)
+        weights = [block.w_shared for block in self.blocks]
+        # bf16 as each head's own layer would have it: only if every head is wide enough.
+        narrowest = min(block.b_in.shape[-1] for block in self.blocks)
+        low = self.blocks[0].low_precision(full_precision) if narrowest >= LOW_PRECISION_MIN_WIDTH else None
+        merged = product(context, torch.cat(weights, 1), low)
+        return list(merged.split([w.shape[1] for w in weights], 1))
+
+    def _dist_params(
+        self, block: EnsembleMLP, group: _Group, context, actions, full_precision: bool = False, shared_product=None
+    ):
         """Mean and log-std [G, B, out_max] of one group given the actions so far [B, A]."""
         # `actions` [B, A + 1] ends in a zero column, which padded conditioning inputs point at.
         member = actions[:, group.cond_index].transpose(0, 1) if block.member_in else None  # [G, B, c_max]
-        out = block(context, member, full_precision=full_precision)
+        out = block(context, member, full_precision=full_precision, shared_product=shared_product)
         mean, raw = out.view(*out.shape[:-1], 2, group.out_max).unbind(-2)
         # log_std_min + (max - min) * (tanh(raw) + 1) / 2, written as two operations.
         half_width = 0.5 * (self.log_std_max - self.log_std_min)
@@ -209,13 +226,16 @@ class FactorizedActor(nn.Module):
         `full_precision`: float32 throughout, whatever the blocks' compute_dtype (for acting)."""
         batch = obs.shape[0]
         context = self._context(obs, full_precision)
+        head_products = self._head_products(context, full_precision)
         actions = obs.new_zeros(batch, self.action_dim + 1)  # + the zero column padding points at
         samples = []  # (pre-tanh, eps, log_std) of each group, in _flat_groups order
         for level_groups in self._groups:
             updates = []
             for group in level_groups:
                 block = self.blocks[group.block_index]
-                mean, log_std = self._dist_params(block, group, context, actions, full_precision)
+                mean, log_std = self._dist_params(
+                    block, group, context, actions, full_precision, head_products[group.block_index]
+                )
                 if deterministic:
                     pre = mean
                 else:

@@ -82,22 +82,43 @@ class EnsembleMLP(nn.Module):
                 b[k].uniform_(-bound, bound)
 
     def forward(
-        self, shared: torch.Tensor, member: torch.Tensor | None = None, full_precision: bool = False
+        self,
+        shared: torch.Tensor,
+        member: torch.Tensor | None = None,
+        full_precision: bool = False,
+        shared_product: torch.Tensor | None = None,
     ) -> torch.Tensor:
         """shared: [B, shared_in]; member: [n, B, member_in] or None. `full_precision` ignores
-        compute_dtype (acting on one observation, where casts would cost more than bf16 saves)."""
+        compute_dtype (acting on one observation, where casts would cost more than bf16 saves).
+        `shared_product`: `shared @ w_shared` [B, n*h] computed by the caller (FactorizedActor's
+        shared trunk computes every head's in one matmul); `shared` is then not read."""
         batch = shared.shape[0]
-        low = None if full_precision or self.compute_dtype == torch.float32 else self.compute_dtype
-        # The first layer as one baddbmm straight into [n, B, h]: the stored [in, n*h] weight seen as
-        # [n, in, h], the shared input broadcast over members (no [B, n*h] -> [n, B, h] transpose copy).
-        w_first = self.w_shared.view(self.shared_in, self.n, -1).transpose(0, 1)
-        h = _layer(self.b_in, shared.expand(self.n, batch, self.shared_in), w_first, low if self.features_in else None)
+        low = self.low_precision(full_precision)
+        if shared_product is None:
+            # The first layer as one baddbmm straight into [n, B, h]: the stored [in, n*h] weight seen
+            # as [n, in, h], the shared input broadcast over members (no [B, n*h] -> [n, B, h] copy).
+            w_first = self.w_shared.view(self.shared_in, self.n, -1).transpose(0, 1)
+            x = shared.expand(self.n, batch, self.shared_in)
+            h = _layer(self.b_in, x, w_first, low if self.features_in else None)
+        else:
+            h = shared_product.view(batch, self.n, -1).transpose(0, 1) + self.b_in
         if self.w_member is not None and member is not None:
             h = h + torch.bmm(member, self.w_member)  # parents' actions: narrow, always float32
         act = traced_activation(self.act)
         for w, b in zip(self.weights, self.biases, strict=True):
             h = _layer(b, act(h), w, low)
         return h.float()
+
+    def low_precision(self, full_precision: bool = False) -> torch.dtype | None:
+        """The dtype of this module's wide layers, or None for float32."""
+        return None if full_precision or self.compute_dtype == torch.float32 else self.compute_dtype
+
+
+def product(x: torch.Tensor, weight: torch.Tensor, low: torch.dtype | None) -> torch.Tensor:
+    """x @ weight (2-D), in `low` precision if given and the layer is wide (see the module docstring)."""
+    if low is not None and min(weight.shape) >= LOW_PRECISION_MIN_WIDTH:
+        return x.to(low) @ weight.to(low)
+    return x.float() @ weight
 
 
 def _layer(bias: torch.Tensor, x: torch.Tensor, weight: torch.Tensor, low: torch.dtype | None) -> torch.Tensor:
