@@ -159,5 +159,9 @@ def compiled() -> Callable:
     # past the default 8, dynamo would stop compiling. Process-wide, like the CSE setting above.
     torch._dynamo.config.recompile_limit = max(torch._dynamo.config.recompile_limit, 64)
     # fallback_random: draw the actor's noise with aten's generator, so compiled and eager runs sample
-    # alike (and a checkpoint's RNG state means the same in both).
-    return torch.compile(update, fullgraph=True, options={"fallback_random": True})
+    # alike (and a checkpoint's RNG state means the same in both). cpp_wrapper: the code between the
+    # kernels is C++, not Python (~5% of the update). dynamic=False: an agent's shapes never change,
+    # and dynamo's automatic dynamic shapes would compile a second agent in the same process (tests,
+    # benchmarks) with symbolic sizes, into slower kernels.
+    options = {"fallback_random": True, "cpp_wrapper": True}
+    return torch.compile(update, fullgraph=True, dynamic=False, options=options)
