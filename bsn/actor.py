@@ -48,6 +48,42 @@ class _Group:
     log_half_range: torch.Tensor  # [G, 1, out_max] log of each output's half range (0 on pads)
     out_max: int
     block_index: int  # which of FactorizedActor.blocks evaluates this group
+    cond_rows: list[list[int]]  # cond_index as Python ints
+    outputs: list[tuple[int, int, int]]  # (member, output column, action index) of each real output
+
+
+class _Actions:
+    """The action vector [B, A + 1] (ending in the zero column padded inputs point at) as sampling fills it.
+
+    Eagerly a tensor read and written with index tensors. While torch.compile traces, a list of
+    columns with the indices as Python ints, so that Inductor's kernels see fixed offsets: the
+    index tensors became indirect, bounds-checked loads in the sampling kernels. Same values.
+    """
+
+    def __init__(self, zeros: torch.Tensor):
+        self.static = torch.compiler.is_compiling()
+        self.tensor = zeros
+        self.columns = list(zeros.unbind(1)) if self.static else None
+
+    def gather(self, group: _Group) -> torch.Tensor:
+        """The group's conditioning inputs [G, B, c_max]."""
+        if self.static:
+            return torch.stack([torch.stack([self.columns[i] for i in row], -1) for row in group.cond_rows])
+        return self.tensor[:, group.cond_index].transpose(0, 1)
+
+    def write(self, group: _Group, squashed: torch.Tensor) -> None:
+        """Store the group's squashed outputs [G, B, out_max] at their action indices."""
+        if self.static:
+            for g, j, a in group.outputs:
+                self.columns[a] = squashed[g, :, j]
+        else:
+            values = squashed.transpose(0, 1).reshape(squashed.shape[1], -1)[:, group.out_index]
+            self.tensor = self.tensor.index_copy(1, group.act_index, values)
+
+    def result(self, action_dim: int) -> torch.Tensor:
+        if self.static:
+            return torch.stack(self.columns[:action_dim], 1)
+        return self.tensor[:, :action_dim]
 
 
 def squashed_log_prob(pre_tanh: torch.Tensor, eps: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
@@ -177,6 +213,8 @@ class FactorizedActor(nn.Module):
             log_half,
             out_max,
             len(self.blocks) - 1,
+            cond_index.tolist(),
+            [(pos // out_max, pos % out_max, a) for pos, a in zip(out_index, act_index, strict=True)],
         )
 
     # -- core ------------------------------------------------------------------
@@ -203,9 +241,8 @@ class FactorizedActor(nn.Module):
     def _dist_params(
         self, block: EnsembleMLP, group: _Group, context, actions, full_precision: bool = False, shared_product=None
     ):
-        """Mean and log-std [G, B, out_max] of one group given the actions so far [B, A]."""
-        # `actions` [B, A + 1] ends in a zero column, which padded conditioning inputs point at.
-        member = actions[:, group.cond_index].transpose(0, 1) if block.member_in else None  # [G, B, c_max]
+        """Mean and log-std [G, B, out_max] of one group given the actions so far (see `_Actions`)."""
+        member = actions.gather(group) if block.member_in else None  # [G, B, c_max]
         out = block(context, member, full_precision=full_precision, shared_product=shared_product)
         mean, raw = out.view(*out.shape[:-1], 2, group.out_max).unbind(-2)
         # log_std_min + (max - min) * (tanh(raw) + 1) / 2, written as two operations.
@@ -227,7 +264,7 @@ class FactorizedActor(nn.Module):
         batch = obs.shape[0]
         context = self._context(obs, full_precision)
         head_products = self._head_products(context, full_precision)
-        actions = obs.new_zeros(batch, self.action_dim + 1)  # + the zero column padding points at
+        actions = _Actions(obs.new_zeros(batch, self.action_dim + 1))
         samples = []  # (pre-tanh, eps, log_std) of each group, in _flat_groups order
         for level_groups in self._groups:
             updates = []
@@ -247,12 +284,11 @@ class FactorizedActor(nn.Module):
                         eps = flat.view(batch, mean.shape[0], group.out_max).transpose(0, 1)
                     pre = torch.addcmul(mean, torch.exp(log_std), eps)
                     samples.append((pre, eps, log_std))
-                squashed = torch.tanh(pre)
-                updates.append((group, squashed.transpose(0, 1).reshape(batch, -1)[:, group.out_index]))
+                updates.append((group, torch.tanh(pre)))
             # A level's tactics only read earlier levels, so write all of its actions at once.
-            for group, values in updates:
-                actions = actions.index_copy(1, group.act_index, values)
-        return actions[:, : self.action_dim], self._node_log_probs(samples) if with_log_prob else None
+            for group, squashed in updates:
+                actions.write(group, squashed)
+        return actions.result(self.action_dim), self._node_log_probs(samples) if with_log_prob else None
 
     def _node_log_probs(self, samples: list) -> torch.Tensor:
         """[m, B] log-density of each tactic's env-unit action, one computation per output width."""

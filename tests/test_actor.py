@@ -161,3 +161,32 @@ def test_unbounded_actuators_are_refused():
     graph = make_graph([(-np.inf, np.inf)], [("a", [0], [], (8,))])
     with pytest.raises(ValueError, match="finite bounds"):
         FactorizedActor(graph, 3)
+
+
+def test_compiled_sampling_equals_eager_with_padded_groups():
+    # b and c share a level and a shape but not their widths: c's conditioning input has two parents'
+    # actions to b's one and b outputs two actions to c's one, so both are padded. Compiled, the action
+    # vector is a list of columns with fixed indices (actor._Actions); eagerly, index tensors.
+    graph = make_graph(
+        [(-1, 1), (-2, 0.5), (-1, 1), (0, 3), (-1, 1), (-1, 1)],
+        [
+            ("a", [0], [], (16,)),
+            ("e", [5], [], (16,)),
+            ("b", [1, 2], ["a"], (16,)),
+            ("c", [3], ["a", "e"], (16,)),
+            ("d", [4], ["b"], (16,)),
+        ],
+    )
+    torch.manual_seed(2)
+    actor = FactorizedActor(graph, 6)
+    group = next(g for level in actor._groups for g in level if "b" in g.names)
+    assert group.names == ["b", "c"] and group.cond_index.shape == (2, 2) and group.out_max == 2
+    obs, noise = torch.randn(16, 6), torch.randn(16, 6)
+    compiled = torch.compile(lambda o, n: actor(o, noise=n), fullgraph=True, dynamic=False)
+    with torch.no_grad():
+        eager, fast = actor(obs, noise=noise), compiled(obs, noise)
+        looped, _ = loop_forward(actor, obs)
+        means = torch.compile(lambda o: actor._run(o, True, False)[0], fullgraph=True)(obs)
+    for a, b in zip(eager, fast, strict=True):
+        assert torch.allclose(a, b, atol=1e-5)
+    assert torch.allclose(means, looped, atol=1e-5)
