@@ -63,8 +63,9 @@ def _adam_(params, grads, exp_avgs, exp_avg_sqs, steps, settings: AdamSettings) 
     """torch.optim.Adam's step (the fused CPU kernel's formula), in place. Returns the group's two
     bias-correction scalars, which the compiled function must return (see `update`).
 
-    Every parameter of a group is stepped at every update, so their step counts are equal and the
-    bias corrections are computed once per group, from the first."""
+    Every parameter of a group is stepped at every update (in eager mode too: each one is reached by
+    its loss), so their step counts are equal and the bias corrections are computed once per group,
+    from the first; every step counter is still advanced, so checkpoints look like torch's."""
     lr, beta1, beta2, eps = settings
     t = steps[0].double() + 1  # the kernel's scalars are doubles; 0-dim, so the tensors stay float32
     step_size = lr / (1 - beta1**t)
@@ -84,7 +85,7 @@ def update(agent, batch, alpha: torch.Tensor, critic_lists, actor_lists):
 
     The scalars are returned only so that Inductor stores each once: a 0-dim value that is not a
     graph output is inlined into every loop that reads it, and in the vectorised Adam loops that
-    meant two double `pow`s per 16 elements (~0.6 ms of a 2.7 ms walker2d_1p update)."""
+    meant two double `pow`s per 16 elements (~0.3 ms of a 2.7 ms walker2d_1p update)."""
     cfg = agent.cfg
     critic_names = [n for n, _ in agent.critic.named_parameters()]
     value_names = [n for n, _ in agent.value.named_parameters()] if agent.value is not None else []
