@@ -60,22 +60,18 @@ def adam_lists(opt: torch.optim.Optimizer) -> list[tuple[list, list, list, list,
 
 
 def _adam_(params, grads, exp_avgs, exp_avg_sqs, steps, settings: AdamSettings) -> tuple[torch.Tensor, ...]:
-    """torch.optim.Adam's step (the fused CPU kernel's formula), in place. Returns the group's two
-    bias-correction scalars, which the compiled function must return (see `update`).
-
-    Every parameter of a group is stepped at every update (in eager mode too: each one is reached by
-    its loss), so their step counts are equal and the bias corrections are computed once per group,
-    from the first; every step counter is still advanced, so checkpoints look like torch's."""
+    """torch.optim.Adam's step (the fused CPU kernel's formula), in place. Returns the group's
+    bias-correction scalars, one per parameter, which the compiled function must return (see `update`)."""
     lr, beta1, beta2, eps = settings
-    t = steps[0].double() + 1  # the kernel's scalars are doubles; 0-dim, so the tensors stay float32
+    t = torch.stack(steps).double() + 1  # the kernel's scalars are doubles; the tensors stay float32
     step_size = lr / (1 - beta1**t)
     bias_correction2_sqrt = (1 - beta2**t).sqrt()
-    for p, g, m, v, step in zip(params, grads, exp_avgs, exp_avg_sqs, steps, strict=True):
+    for i, (p, g, m, v, step) in enumerate(zip(params, grads, exp_avgs, exp_avg_sqs, steps, strict=True)):
         step.add_(1)
         m.lerp_(g, 1 - beta1)
         v.mul_(beta2).addcmul_(g, g, value=1 - beta2)
-        denom = v.sqrt() / bias_correction2_sqrt + eps
-        p.sub_(step_size * m / denom)
+        denom = v.sqrt() / bias_correction2_sqrt[i] + eps
+        p.sub_(step_size[i] * m / denom)
     return step_size, bias_correction2_sqrt
 
 

@@ -172,7 +172,12 @@ def test_compiled_update_equals_eager(case):
     compiled = make_agent(spec_name, trunk, alpha_lr=1e-2, compile=True, **train)
     compiled.load_state_dict(eager.state_dict())
     graphs_before = counters["stats"]["unique_graphs"]
-    for batch in batches(3, action_dim=action_dim):
+    for i, batch in enumerate(batches(3, action_dim=action_dim)):
+        if i == 1:  # one parameter restarts its Adam history: its step count differs from its group's
+            for agent in (eager, compiled):
+                state = agent.actor_opt.state[next(agent.actor.parameters())]
+                for key in ("step", "exp_avg", "exp_avg_sq"):
+                    state[key].zero_()
         torch.manual_seed(5)
         check_e, metrics_e = eager.update(batch, want_metrics=True)
         torch.manual_seed(5)
