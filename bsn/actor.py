@@ -23,7 +23,7 @@ import torch
 from torch import nn
 
 from bsn.graph import StrategyGraph
-from bsn.networks import ACTIVATIONS, LOW_PRECISION_MIN_WIDTH, EnsembleMLP, product, traced_activation
+from bsn.networks import ACTIVATIONS, LOW_PRECISION_MIN_WIDTH, EnsembleMLP, traced_activation, wide_matmul
 
 LOG_2 = math.log(2.0)
 HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)
@@ -62,7 +62,7 @@ class _Actions:
 
     def __init__(self, zeros: torch.Tensor):
         self.static = torch.compiler.is_compiling()
-        self.tensor = zeros
+        self.tensor = None if self.static else zeros
         self.columns = list(zeros.unbind(1)) if self.static else None
 
     def gather(self, group: _Group) -> torch.Tensor:
@@ -227,15 +227,16 @@ class FactorizedActor(nn.Module):
         """With the shared trunk, every head's first-layer product with the features, as one matmul
         across levels (they all read the same features), split per block; [None, ...] otherwise.
 
-        One [B, 256] x [256, sum of heads' widths] product, and one of each in the backward pass,
-        instead of a narrow batched matmul per level and pass."""
+        One [B, features] x [features, sum of the heads' widths] product, and one of each in the
+        backward pass, instead of a narrow batched matmul per level and pass. (The agent gives every
+        block the same compute dtype, so the first block's stands for all.)"""
         if self.encoder is None:
             return [None] * len(self.blocks)
         weights = [block.w_shared for block in self.blocks]
         # bf16 as each head's own layer would have it: only if every head is wide enough.
         narrowest = min(block.b_in.shape[-1] for block in self.blocks)
         low = self.blocks[0].low_precision(full_precision) if narrowest >= LOW_PRECISION_MIN_WIDTH else None
-        merged = product(context, torch.cat(weights, 1), low)
+        merged = wide_matmul(context, torch.cat(weights, 1), low)
         return list(merged.split([w.shape[1] for w in weights], 1))
 
     def _dist_params(

@@ -91,7 +91,7 @@ class EnsembleMLP(nn.Module):
         """shared: [B, shared_in]; member: [n, B, member_in] or None. `full_precision` ignores
         compute_dtype (acting on one observation, where casts would cost more than bf16 saves).
         `shared_product`: `shared @ w_shared` [B, n*h] computed by the caller (FactorizedActor's
-        shared trunk computes every head's in one matmul); `shared` is then not read."""
+        shared trunk computes every head's in one matmul); `shared` then only gives the batch size."""
         batch = shared.shape[0]
         low = self.low_precision(full_precision)
         if shared_product is None:
@@ -114,7 +114,7 @@ class EnsembleMLP(nn.Module):
         return None if full_precision or self.compute_dtype == torch.float32 else self.compute_dtype
 
 
-def product(x: torch.Tensor, weight: torch.Tensor, low: torch.dtype | None) -> torch.Tensor:
+def wide_matmul(x: torch.Tensor, weight: torch.Tensor, low: torch.dtype | None) -> torch.Tensor:
     """x @ weight (2-D), in `low` precision if given and the layer is wide (see the module docstring)."""
     if low is not None and min(weight.shape) >= LOW_PRECISION_MIN_WIDTH:
         return x.to(low) @ weight.to(low)

@@ -151,7 +151,7 @@ class TrainConfig(_Strict):
     compile: bool = Field(
         False,
         description="Compile the whole update (critic step, actor and temperature step, target update) "
-        "into one graph with torch.compile: ~1.4-1.8x faster updates after a one-off compilation at the "
+        "into one graph with torch.compile: ~1.4-2x faster updates after a one-off compilation at the "
         "first update (seconds with a warm Inductor cache, up to ~40 s cold). Same arithmetic and random "
         "draws as eager mode, up to float rounding.",
     )
