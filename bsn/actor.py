@@ -200,7 +200,6 @@ class FactorizedActor(nn.Module):
             2 * out_max,
             act,
             fan_in=[context_dim + len(c) for c in conds],
-            features_in=self.encoder is not None,  # heads read the shared encoder's features
         )
         self.blocks.append(block)
         return _Group(

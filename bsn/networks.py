@@ -10,8 +10,8 @@ critics are n=2; the tactics of one topological level are n=len(level).
 
 `compute_dtype = torch.bfloat16` runs the wide layers (fan-in and fan-out both at
 least LOW_PRECISION_MIN_WIDTH: the hidden-to-hidden matmuls, a shared encoder's
-feature layer, and with `features_in` the first layer of heads reading those
-features) in bf16 from float32 master weights, the usual mixed-precision recipe.
+feature layer, and the shared-trunk heads' first layer on those features, which
+FactorizedActor computes with `wide_matmul`) in bf16 from float32 master weights, the usual mixed-precision recipe.
 Layers on raw observations and actions, and narrow outputs (Q-values, means), stay
 float32, so what the losses see keeps float32 resolution.
 """
@@ -46,10 +46,8 @@ class EnsembleMLP(nn.Module):
         out: int,
         activation: str = "relu",
         fan_in: list[int] | None = None,
-        features_in: bool = False,
     ):
         super().__init__()
-        self.features_in = features_in  # the shared input is learned features (bf16 may read it), not raw data
         self.n, self.shared_in, self.member_in, self.out = n, shared_in, member_in, out
         self.act = ACTIVATIONS[activation]
         h0 = hidden[0] if hidden else out  # no hidden layers: a single (batched) linear map
@@ -99,7 +97,7 @@ class EnsembleMLP(nn.Module):
             # as [n, in, h], the shared input broadcast over members (no [B, n*h] -> [n, B, h] copy).
             w_first = self.w_shared.view(self.shared_in, self.n, -1).transpose(0, 1)
             x = shared.expand(self.n, batch, self.shared_in)
-            h = _layer(self.b_in, x, w_first, low if self.features_in else None)
+            h = _layer(self.b_in, x, w_first, None)  # raw observations (and actions): float32
         else:
             h = shared_product.view(batch, self.n, -1).transpose(0, 1) + self.b_in
         if self.w_member is not None and member is not None:
@@ -114,16 +112,21 @@ class EnsembleMLP(nn.Module):
         return None if full_precision or self.compute_dtype == torch.float32 else self.compute_dtype
 
 
+def _low_if_wide(weight: torch.Tensor, low: torch.dtype | None) -> torch.dtype | None:
+    """`low` if the layer is wide enough to run in it (see the module docstring), else None (float32)."""
+    return low if low is not None and min(weight.shape[-2:]) >= LOW_PRECISION_MIN_WIDTH else None
+
+
 def wide_matmul(x: torch.Tensor, weight: torch.Tensor, low: torch.dtype | None) -> torch.Tensor:
-    """x @ weight (2-D), in `low` precision if given and the layer is wide (see the module docstring)."""
-    if low is not None and min(weight.shape) >= LOW_PRECISION_MIN_WIDTH:
-        return x.to(low) @ weight.to(low)
-    return x.float() @ weight
+    """x @ weight (2-D), in `low` precision if given and the layer is wide."""
+    low = _low_if_wide(weight, low)
+    return x.to(low) @ weight.to(low) if low else x.float() @ weight
 
 
 def _layer(bias: torch.Tensor, x: torch.Tensor, weight: torch.Tensor, low: torch.dtype | None) -> torch.Tensor:
-    """bias + x @ weight, in `low` precision if given and the layer is wide (see the module docstring)."""
-    if low is not None and min(weight.shape[-2:]) >= LOW_PRECISION_MIN_WIDTH:
+    """bias + x @ weight, in `low` precision if given and the layer is wide."""
+    low = _low_if_wide(weight, low)
+    if low:
         return _affine(bias.to(low), x.to(low), weight.to(low))
     return _affine(bias, x.float(), weight)
 
