@@ -26,9 +26,9 @@ import numpy as np
 import torch
 
 import bsn
-from bsn.agent import BSACAgent
-from bsn.buffer import ReplayBuffer
-from bsn.trainer import Trainer
+from bsn.training.agent import BSACAgent
+from bsn.training.buffer import ReplayBuffer
+from bsn.training.trainer import Trainer
 
 SPECS = Path(__file__).resolve().parent.parent / "specs"
 WARMUP = 1_000  # random steps that fill the buffer before updates start
@@ -48,7 +48,7 @@ class BsnRunner:
             "precision": precision,
             "compile": compile,
         }
-        spec = bsn.trainer.apply_overrides(spec, overrides)
+        spec = bsn.training.trainer.apply_overrides(spec, overrides)
         run_dir = tmp / f"{spec_name}_{precision}_{'compiled' if compile else 'eager'}"
         self.trainer = Trainer(spec, run_dir, seed=0, total_steps=10**9, threads=None, progress=False)
         self.run(WARMUP - 1)  # fill the buffer; the next step is the first with an update

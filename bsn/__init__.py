@@ -4,23 +4,23 @@ Data flow: spec.yaml --load_spec--> Spec --resolve--> StrategyGraph --> actor --
 """
 
 from bsn.errors import Problem, RobotModelError, SpecError
-from bsn.graph import StrategyGraph, TacticNode
-from bsn.resolve import check, resolve, robot_for
-from bsn.spec import Spec, load_spec
+from bsn.graph.resolve import check, resolve, robot_for
+from bsn.graph.strategy import StrategyGraph, TacticNode
+from bsn.spec.models import Spec, load_spec
 
 __version__ = "0.1.0"
 
 
 def train(spec, **kwargs):
-    """Train a spec (a Spec or a path) with BSAC; see bsn.trainer.train. Imports torch on first use."""
-    from bsn.trainer import train as _train
+    """Train a spec (a Spec or a path) with BSAC; see bsn.training.trainer.train. Imports torch on first use."""
+    from bsn.training.trainer import train as _train
 
     return _train(spec, **kwargs)
 
 
 def resume(run_dir, **kwargs):
-    """Continue a run exactly from its newest checkpoint; see bsn.trainer.resume."""
-    from bsn.trainer import resume as _resume
+    """Continue a run exactly from its newest checkpoint; see bsn.training.trainer.resume."""
+    from bsn.training.trainer import resume as _resume
 
     return _resume(run_dir, **kwargs)
 

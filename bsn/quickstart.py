@@ -6,9 +6,9 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from bsn.draw import draw
-from bsn.resolve import resolve
-from bsn.spec import load_spec
+from bsn.graph.draw import draw
+from bsn.graph.resolve import resolve
+from bsn.spec.models import load_spec
 
 SPECS_DIR = Path(__file__).resolve().parent.parent / "specs"
 PAPER_SPECS = ("hopper_3p", "walker2d_5p", "humanoid_5p")
@@ -43,7 +43,7 @@ def run_demo(
             log(f"   drew {draw(graph, out_dir / f'{path.stem}.png', robot=True)}")
     if train_steps == 0:
         return None
-    from bsn.trainer import train
+    from bsn.training.trainer import train
 
     settings = dict(DEMO_TRAIN, **({"total_steps": train_steps} if train_steps else {}))
     run_dir = out_dir / "hopper_3p_run"

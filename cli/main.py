@@ -75,14 +75,14 @@ def draw(
     ] = False,
 ) -> None:
     """Draw the strategy network (and optionally the robot) with Graphviz."""
-    from bsn.draw import draw as draw_graph
+    from bsn.graph.draw import draw as draw_graph
 
     if render:
         import os
 
         os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; must precede MuJoCo's GL import
         from bsn.errors import RobotModelError
-        from bsn.video import RenderError, draw_with_render, mujoco_model_for
+        from bsn.runs.video import RenderError, draw_with_render, mujoco_model_for
 
         if output.suffix.lower() != ".png":
             raise _fail("--render writes a .png")
@@ -114,8 +114,8 @@ def suggest(
 ) -> None:
     """Suggest a spec from a robot's kinematic tree (see the README for the rules)."""
     from bsn.errors import RobotModelError
-    from bsn.suggest import SuggestError
-    from bsn.suggest import suggest as suggest_spec
+    from bsn.graph.suggest import SuggestError
+    from bsn.graph.suggest import suggest as suggest_spec
 
     path = Path(source)
     kind = {".xml": "mjcf", ".urdf": "urdf"}.get(path.suffix.lower())
@@ -146,7 +146,7 @@ def schema(
     output: Annotated[Path | None, typer.Option("-o", "--output", help="Write to a file instead of stdout.")] = None,
 ) -> None:
     """Print the JSON Schema of the spec language (for editors)."""
-    text = json.dumps(bsn.spec.json_schema(), indent=2) + "\n"
+    text = json.dumps(bsn.spec.models.json_schema(), indent=2) + "\n"
     if output is None:
         typer.echo(text, nl=False)
     else:
@@ -170,12 +170,12 @@ def train(
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
 ) -> None:
     """Train a spec with BSAC (or continue a run with --resume)."""
-    from bsn.checkpoint import CheckpointError
-    from bsn.envs import EnvError
     from bsn.errors import RobotModelError
-    from bsn.trainer import TrainingError
-    from bsn.trainer import resume as resume_run
-    from bsn.trainer import train as train_run
+    from bsn.runs.checkpoint import CheckpointError
+    from bsn.training.envs import EnvError
+    from bsn.training.trainer import TrainingError
+    from bsn.training.trainer import resume as resume_run
+    from bsn.training.trainer import train as train_run
 
     with _user_errors(TrainingError, CheckpointError, EnvError, RobotModelError, OSError):
         if resume is not None:
@@ -215,9 +215,9 @@ def codegen(
     obs_dim: Annotated[int | None, typer.Option(help="Observation size (default: read from the spec's env).")] = None,
 ) -> None:
     """Write a standalone PyTorch actor for a spec (imports torch only; loads bsn checkpoints)."""
-    from bsn.codegen import generate
-    from bsn.envs import EnvError, make_training_env
     from bsn.errors import RobotModelError
+    from bsn.runs.codegen import generate
+    from bsn.training.envs import EnvError, make_training_env
 
     try:
         loaded = bsn.load_spec(spec)
@@ -242,8 +242,8 @@ def export(
     format: Annotated[str, typer.Option("--format", help="onnx or torchscript.")] = "onnx",
 ) -> None:
     """Export the deterministic policy of a run's newest checkpoint: observation in, env-unit action out."""
-    from bsn.export import export_policy
-    from bsn.inference import RunError, load_policy
+    from bsn.runs.export import export_policy
+    from bsn.runs.inference import RunError, load_policy
 
     with _user_errors(RunError, ValueError, OSError):
         written = export_policy(load_policy(run_dir), format, output)
@@ -265,9 +265,9 @@ def evaluate_run(
     import numpy as np
     import torch
 
-    from bsn.envs import EnvError, make_training_env
-    from bsn.evaluation import evaluate
-    from bsn.inference import RunError, load_policy
+    from bsn.runs.inference import RunError, load_policy
+    from bsn.training.envs import EnvError, make_training_env
+    from bsn.training.evaluation import evaluate
 
     with _user_errors(RunError, EnvError, OSError):
         loaded = load_policy(run_dir)
@@ -285,7 +285,7 @@ def evaluate_run(
     )
     out.print("returns: " + ", ".join(f"{r:.1f}" for r in returns))
     if video is not None:
-        from bsn.video import RenderError, record_episode
+        from bsn.runs.video import RenderError, record_episode
 
         try:
             ret = record_episode(env, policy, seed, video, graph=loaded.graph if color_tactics else None)
@@ -317,8 +317,8 @@ def compare(
     ] = 300.0,
 ) -> None:
     """Run bsn specs and SB3 baselines on the same env, budget, seeds and evaluation protocol."""
-    from bsn.compare import CompareError, parse_algos
-    from bsn.compare import compare as run_compare
+    from bsn.study.compare import CompareError, parse_algos
+    from bsn.study.compare import compare as run_compare
 
     with _user_errors(CompareError):
         outcomes = run_compare(
@@ -353,7 +353,7 @@ def runs(
     """List the runs in a workspace's results store."""
     from rich.table import Table
 
-    from bsn.results import ResultsDB
+    from bsn.study.results import ResultsDB
 
     if not (workspace / "results.db").is_file():
         raise _fail(f"{workspace}: no results.db here (run bsn compare first)")
@@ -385,9 +385,9 @@ def plot(
 ) -> None:
     """Learning curves (mean and 95% bootstrap CI over seeds; every seed in ENV_seeds.png) and a
     table of returns, per env."""
-    from bsn.report import load_curves, plot_seeds, table
-    from bsn.report import plot as plot_curves
-    from bsn.results import ResultsDB
+    from bsn.study.report import load_curves, plot_seeds, table
+    from bsn.study.report import plot as plot_curves
+    from bsn.study.results import ResultsDB
 
     if not (workspace / "results.db").is_file():
         raise _fail(f"{workspace}: no results.db here (run bsn compare first)")
@@ -415,7 +415,7 @@ def demo(
 ) -> None:
     """The default job: validate the shipped specs, draw the paper's BSNs, train hopper_3p briefly."""
     from bsn.quickstart import SPECS_DIR, run_demo
-    from bsn.trainer import TrainingError
+    from bsn.training.trainer import TrainingError
 
     with _user_errors(RuntimeError, OSError, TrainingError):
         run_demo(out_dir, log=out.print, specs_dir=specs_dir or SPECS_DIR, train_steps=train_steps, progress=progress)

@@ -7,7 +7,7 @@ import sys
 from pathlib import Path
 
 import bsn
-from bsn.draw import draw
+from bsn.graph.draw import draw
 
 spec_path = Path(sys.argv[1] if len(sys.argv) > 1 else Path(__file__).parent.parent / "specs" / "walker2d_5p.yaml")
 spec = bsn.load_spec(spec_path)  # schema-checked; raises bsn.SpecError with FILE:LINE:COL problems

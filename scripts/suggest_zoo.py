@@ -19,7 +19,7 @@ import gymnasium
 
 import bsn
 from bsn.errors import RobotModelError, SpecError
-from bsn.suggest import SuggestError, suggest
+from bsn.graph.suggest import SuggestError, suggest
 
 ROOT = Path(__file__).resolve().parent.parent
 THIRD = ROOT / "third_party"

@@ -34,7 +34,7 @@ def write_spec(tmp_path):
 
 
 def broken_toolchain():
-    """Stands in for bsn.compiled_update.compiled on a machine without a C++ compiler: the compiled
+    """Stands in for bsn.training.compiled_update.compiled on a machine without a C++ compiler: the compiled
     update raises what torch.compile raises there, at its first call."""
     from torch._dynamo.exc import BackendCompilerFailed
     from torch._inductor.exc import InvalidCxxCompiler

@@ -8,8 +8,8 @@ import torch
 from torch.distributions import AffineTransform, Normal, TanhTransform, TransformedDistribution
 
 import bsn
-from bsn.actor import FactorizedActor, build_actor
-from bsn.graph import StrategyGraph, TacticNode
+from bsn.graph.strategy import StrategyGraph, TacticNode
+from bsn.policy.actor import FactorizedActor, build_actor
 from bsn.robots import Actuator, RobotModel
 from conftest import SPECS
 

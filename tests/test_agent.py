@@ -6,9 +6,9 @@ import pytest
 import torch
 
 import bsn
-from bsn import losses
-from bsn.agent import BSACAgent
-from bsn.buffer import Batch
+from bsn.training import losses
+from bsn.training.agent import BSACAgent
+from bsn.training.buffer import Batch
 from conftest import SPECS, broken_toolchain
 
 OBS_DIM = 11
@@ -235,7 +235,7 @@ def test_compiled_and_eager_runs_resume_each_other():
 
 
 def test_a_failed_compilation_falls_back_to_the_eager_update(monkeypatch):
-    from bsn import compiled_update
+    from bsn.training import compiled_update
 
     monkeypatch.setattr(compiled_update, "compiled", broken_toolchain)
     eager, compiled = make_agent("hopper_3p"), make_agent("hopper_3p", compile=True)
@@ -253,7 +253,7 @@ def test_a_graph_break_is_an_error_not_a_fallback(monkeypatch):
     """Only a failing compiler backend falls back; anything else dynamo raises is a bsn bug."""
     from torch._dynamo.exc import Unsupported
 
-    from bsn import compiled_update
+    from bsn.training import compiled_update
 
     def graph_break(*args):
         raise Unsupported("a graph break in the update")

@@ -7,8 +7,8 @@ import pytest
 import torch
 
 import bsn
-from bsn.actor import build_actor
-from bsn.codegen import generate, ruff_binary
+from bsn.policy.actor import build_actor
+from bsn.runs.codegen import generate, ruff_binary
 from conftest import SPECS
 
 OBS_DIM = {"Hopper-v5": 11, "Walker2d-v5": 17, "Humanoid-v5": 348}
@@ -71,9 +71,9 @@ def test_generated_code_is_ruff_clean(tmp_path):
 
 
 def test_generated_actor_loads_a_checkpoint(tmp_path):
-    from bsn.trainer import train
+    from bsn.training.trainer import train
 
-    spec = bsn.trainer.apply_overrides(
+    spec = bsn.training.trainer.apply_overrides(
         bsn.load_spec(SPECS / "hopper_3p.yaml"),
         {"random_steps": 50, "learning_starts": 64, "batch_size": 32, "eval_every": 100, "eval_episodes": 1},
     )
@@ -81,7 +81,7 @@ def test_generated_actor_loads_a_checkpoint(tmp_path):
     path, library, standalone, _ = generated_pair(spec, tmp_path)
     ckpt = sorted((run.run_dir / "checkpoints").glob("*.pt"))[-1]
     standalone.load_bsn_checkpoint(str(ckpt))
-    from bsn.inference import load_policy
+    from bsn.runs.inference import load_policy
 
     trained = load_policy(run.run_dir)
     obs = torch.randn(4, 11)

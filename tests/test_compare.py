@@ -3,9 +3,9 @@
 import pytest
 from typer.testing import CliRunner
 
-from bsn.compare import CompareError, compare, parse_algos
-from bsn.results import ResultsDB
-from bsn.run_dir import read_csv
+from bsn.runs.run_dir import read_csv
+from bsn.study.compare import CompareError, compare, parse_algos
+from bsn.study.results import ResultsDB
 from bsn_cli.main import app
 from conftest import TINY_HOPPER
 
@@ -39,7 +39,7 @@ def test_compare_runs_skips_and_resumes(write_spec, tmp_path, monkeypatch):
     again = compare("Hopper-v5", algos, [0], 200, eval_every=100, eval_episodes=1, workspace=ws, log=lambda *_: None)
     assert [o["status"] for o in again] == ["skipped", "skipped"]
     # An interrupted bsn run resumes from its checkpoint.
-    from bsn.trainer import Trainer
+    from bsn.training.trainer import Trainer
 
     original = Trainer._env_step
 
@@ -123,7 +123,7 @@ def test_ray_local_instance(write_spec, tmp_path):
 
 
 def test_interrupted_sb3_run_resumes_from_its_checkpoint(tmp_path, monkeypatch):
-    import bsn.baselines as baselines
+    import bsn.study.baselines as baselines
 
     # A small replay buffer keeps the checkpoint small; everything else is the zoo's SAC.
     monkeypatch.setitem(baselines.ZOO, "sac", {**baselines.ZOO["sac"], "buffer_size": 2_000, "learning_starts": 100})
@@ -158,7 +158,7 @@ def test_interrupted_sb3_run_resumes_from_its_checkpoint(tmp_path, monkeypatch):
 
 
 def test_sb3_checkpoint_restores_model_buffer_and_step(tmp_path):
-    from bsn.baselines import latest_checkpoint, make_model, save_checkpoint
+    from bsn.study.baselines import latest_checkpoint, make_model, save_checkpoint
 
     params = {"learning_starts": 50, "buffer_size": 1_000}
     model, norm = make_model("sac", "Hopper-v5", 0, params)

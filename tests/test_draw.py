@@ -1,7 +1,7 @@
 import pytest
 
 import bsn
-from bsn.draw import draw, tactic_colours, to_dot
+from bsn.graph.draw import draw, tactic_colours, to_dot
 from conftest import SPECS
 
 

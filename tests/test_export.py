@@ -17,9 +17,9 @@ runner = CliRunner()
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
-    from bsn.trainer import train
+    from bsn.training.trainer import train
 
-    spec = bsn.trainer.apply_overrides(
+    spec = bsn.training.trainer.apply_overrides(
         bsn.load_spec(SPECS / "walker2d_5p.yaml"),
         {"random_steps": 50, "learning_starts": 64, "batch_size": 32, "eval_every": 100, "eval_episodes": 1},
     )
@@ -31,7 +31,7 @@ def run_dir(tmp_path_factory):
 
 def test_onnx_matches_torch(run_dir, tmp_path):
     ort = pytest.importorskip("onnxruntime")
-    from bsn.inference import load_policy
+    from bsn.runs.inference import load_policy
 
     result = runner.invoke(app, ["export", str(run_dir), "--format", "onnx", "-o", str(tmp_path / "p.onnx")])
     assert result.exit_code == 0, result.output
@@ -43,7 +43,7 @@ def test_onnx_matches_torch(run_dir, tmp_path):
 
 
 def test_torchscript_matches_torch(run_dir, tmp_path):
-    from bsn.inference import load_policy
+    from bsn.runs.inference import load_policy
 
     result = runner.invoke(app, ["export", str(run_dir), "--format", "torchscript", "-o", str(tmp_path / "p.pt")])
     assert result.exit_code == 0, result.output
@@ -93,7 +93,7 @@ def test_eval_video_coloured_by_tactic(run_dir, tmp_path):
 def test_body_colours_follow_tactics():
     import gymnasium as gym
 
-    from bsn.video import body_tactics
+    from bsn.runs.video import body_tactics
 
     graph = bsn.resolve(bsn.load_spec(SPECS / "walker2d_5p.yaml"))
     model = gym.make("Walker2d-v5").unwrapped.model

@@ -4,8 +4,8 @@ import multiprocessing
 
 import numpy as np
 
-from bsn.report import Curves, bootstrap_ci, iqm, load_curves, table
-from bsn.results import ResultsDB
+from bsn.study.report import Curves, bootstrap_ci, iqm, load_curves, table
+from bsn.study.results import ResultsDB
 
 
 def _writer(path, worker, n):

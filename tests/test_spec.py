@@ -1,7 +1,7 @@
 import pytest
 
 from bsn.errors import SpecError
-from bsn.spec import TrainConfig, load_spec
+from bsn.spec.models import TrainConfig, load_spec
 
 
 def test_paper_preset_fills_only_unset_fields():

@@ -8,8 +8,8 @@ import pytest
 from typer.testing import CliRunner
 
 import bsn
+from bsn.graph.suggest import SuggestError, suggest, suggest_groups
 from bsn.robots import load_robot
-from bsn.suggest import SuggestError, suggest, suggest_groups
 from bsn_cli.main import app
 from conftest import FIXTURES, ROOT, SPECS
 
@@ -150,7 +150,7 @@ def test_new_robot_workflow_suggest_validate_train(tmp_path):
     """A quadruped whose mesh file is missing, wrapped in Ant-v5: suggested, validated, trained briefly."""
     import warnings
 
-    from bsn.trainer import train
+    from bsn.training.trainer import train
 
     spec_path = tmp_path / "quadruped.yaml"
     text = suggest(mjcf=FIXTURES / "quadruped_meshes.xml", wrap_env="Ant-v5", relative_to=tmp_path)

@@ -5,9 +5,9 @@ import json
 import pytest
 import torch
 
-from bsn import checkpoint
-from bsn.run_dir import read_csv
-from bsn.trainer import Trainer, TrainingError, resume, train
+from bsn.runs import checkpoint
+from bsn.runs.run_dir import read_csv
+from bsn.training.trainer import Trainer, TrainingError, resume, train
 from conftest import TINY_HOPPER, broken_toolchain
 
 TINY = (
@@ -92,7 +92,7 @@ def test_interrupted_and_resumed_equals_straight_through(write_spec, tmp_path, m
 
 
 def test_a_failed_compilation_is_reported_and_training_goes_on_eagerly(write_spec, tmp_path, monkeypatch):
-    from bsn import compiled_update
+    from bsn.training import compiled_update
 
     monkeypatch.setattr(compiled_update, "compiled", broken_toolchain)
     messages = []
@@ -117,7 +117,7 @@ def test_checkpoints_load_weights_only_and_corruption_is_reported(write_spec, tm
 
 
 def test_nan_loss_stops_with_a_clear_message(write_spec, tmp_path, monkeypatch):
-    from bsn.agent import BSACAgent
+    from bsn.training.agent import BSACAgent
 
     real_update = BSACAgent.update
     calls = {"n": 0}

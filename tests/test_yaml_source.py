@@ -3,7 +3,7 @@ import time
 import pytest
 
 from bsn.errors import SpecError
-from bsn.yaml_source import MAX_FILE_BYTES, load_yaml
+from bsn.spec.yaml_source import MAX_FILE_BYTES, load_yaml
 
 
 def _problems(path):

@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from bsn.draw import tactic_colours
-from bsn.graph import StrategyGraph
+from bsn.graph.draw import tactic_colours
+from bsn.graph.strategy import StrategyGraph
 
 
 class RenderError(Exception):
@@ -170,7 +170,7 @@ def draw_with_render(graph: StrategyGraph, model, out: Path) -> Path:
     import matplotlib.image as mpimg
     import matplotlib.pyplot as plt
 
-    from bsn.draw import to_dot
+    from bsn.graph.draw import to_dot
 
     dag = mpimg.imread(io.BytesIO(to_dot(graph).pipe(format="png")), format="png")
     still = render_still(model, graph)

@@ -32,7 +32,7 @@ from pathlib import Path
 from bsn.robots import RobotModel
 from bsn.robots.model import Actuator
 
-SCHEMA_FILE = Path(__file__).resolve().parent.parent / "specs" / "bsn-spec.schema.json"
+SCHEMA_FILE = Path(__file__).resolve().parents[2] / "specs" / "bsn-spec.schema.json"
 PER = ("actuator", "body", "limb")
 ROOTS = ("attach", "merge", "separate")
 STRUCTURES = ("tree", "chain", "star")
@@ -251,7 +251,7 @@ def suggest_groups(
 
 
 def _selector(robot: RobotModel, index: int) -> str:
-    from bsn.resolve import select_actuators
+    from bsn.graph.resolve import select_actuators
 
     a = robot.actuators[index]
     for name in a.names:

@@ -22,8 +22,8 @@ import numpy as np
 import torch
 from torch import nn
 
-from bsn.graph import StrategyGraph
-from bsn.networks import ACTIVATIONS, LOW_PRECISION_MIN_WIDTH, EnsembleMLP, traced_activation, wide_matmul
+from bsn.graph.strategy import StrategyGraph
+from bsn.policy.networks import ACTIVATIONS, LOW_PRECISION_MIN_WIDTH, EnsembleMLP, traced_activation, wide_matmul
 
 LOG_2 = math.log(2.0)
 HALF_LOG_2PI = 0.5 * math.log(2 * math.pi)

@@ -19,8 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
-from bsn.evaluation import evaluate
-from bsn.run_dir import EVALUATIONS, CsvLog
+from bsn.runs.run_dir import EVALUATIONS, CsvLog
+from bsn.training.evaluation import evaluate
 
 # rl-baselines3-zoo hyperparams/*.yml, MuJoCo entries (Hopper/Walker2d/Humanoid share them;
 # PPO's are its tuned Hopper values). Anything not listed is the SB3 default.
@@ -134,7 +134,7 @@ def train_sb3(
     checkpoint_every: int = CHECKPOINT_EVERY,
     resume_from: tuple[Path, int] | None = None,
 ) -> list[dict]:
-    """Train one SB3 baseline; evaluate it every `eval_every` steps with bsn.evaluation.evaluate.
+    """Train one SB3 baseline; evaluate it every `eval_every` steps with bsn.training.evaluation.evaluate.
 
     `resume_from` (the `latest_checkpoint` of the run) continues from that checkpoint, dropping the
     evaluations logged after it (the caller drops them from its store); None starts afresh.

@@ -11,9 +11,9 @@ from __future__ import annotations
 import shutil
 import subprocess
 
-from bsn.actor import FactorizedActor, build_actor
-from bsn.graph import StrategyGraph
-from bsn.spec import Spec
+from bsn.policy.actor import FactorizedActor, build_actor
+from bsn.graph.strategy import StrategyGraph
+from bsn.spec.models import Spec
 
 _ACTIVATION = {
     "relu": "torch.relu",

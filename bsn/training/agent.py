@@ -13,13 +13,13 @@ import copy
 import torch
 from torch import nn
 
-from bsn import compiled_update, losses
-from bsn.actor import FactorizedActor, build_actor
-from bsn.buffer import Batch
-from bsn.critics import QEnsemble, ValueNet
-from bsn.graph import StrategyGraph
-from bsn.networks import EnsembleMLP
-from bsn.spec import PolicySettings, TrainConfig
+from bsn.graph.strategy import StrategyGraph
+from bsn.policy.actor import FactorizedActor, build_actor
+from bsn.policy.critics import QEnsemble, ValueNet
+from bsn.policy.networks import EnsembleMLP
+from bsn.spec.models import PolicySettings, TrainConfig
+from bsn.training import compiled_update, losses
+from bsn.training.buffer import Batch
 
 
 def _adam(params, lr: float) -> torch.optim.Adam:

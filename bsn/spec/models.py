@@ -2,7 +2,7 @@
 
 A spec names a robot, a set of tactics (groups of actuators) with parent edges,
 policy network settings and a `train:` block. This layer only checks shape and
-types; `bsn.resolve` checks the spec against the real robot model.
+types; `bsn.graph.resolve` checks the spec against the real robot model.
 """
 
 from __future__ import annotations
@@ -23,7 +23,7 @@ from pydantic import (
 )
 
 from bsn.errors import Problem, SpecError
-from bsn.yaml_source import SourceMap, load_yaml
+from bsn.spec.yaml_source import SourceMap, load_yaml
 
 SCHEMA_URL_HINT = "bsn-spec.schema.json"
 

@@ -2,7 +2,7 @@
 
 Runs are identified by env/algo/seed/steps. Rerunning skips finished runs, resumes
 interrupted bsn runs exactly from their checkpoints and interrupted SB3 runs from theirs
-(SB3's own save format, not bit-exact: see bsn.baselines).
+(SB3's own save format, not bit-exact: see bsn.study.baselines).
 Every evaluation lands in the workspace's SQLite store as it happens.
 """
 
@@ -17,10 +17,10 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from bsn.baselines import CHECKPOINT_EVERY
-from bsn.evaluation import EVAL_SEED_OFFSET
-from bsn.results import ResultsDB
-from bsn.run_dir import package_versions
+from bsn.runs.run_dir import package_versions
+from bsn.study.baselines import CHECKPOINT_EVERY
+from bsn.study.results import ResultsDB
+from bsn.training.evaluation import EVAL_SEED_OFFSET
 
 SB3_ALGOS = ("sac", "td3", "ddpg", "ppo")
 
@@ -136,7 +136,7 @@ def run_job(job: dict) -> dict:
     start = time.perf_counter()
     try:
         if job["sb3"] is None:
-            from bsn.trainer import resume, train
+            from bsn.training.trainer import resume, train
 
             overrides = {"eval_every": job["eval_every"], "eval_episodes": job["eval_episodes"]}
             checkpoints = sorted((run_dir / "checkpoints").glob("ckpt_*.pt"))
@@ -161,7 +161,7 @@ def run_job(job: dict) -> dict:
                 )
             status = "finished" if result.status == "finished" else "interrupted"
         else:
-            from bsn.baselines import latest_checkpoint, train_sb3
+            from bsn.study.baselines import latest_checkpoint, train_sb3
 
             found = latest_checkpoint(run_dir)
             db.clear_evals_after(run_id, found[1] if found else -1)  # no checkpoint: start from scratch

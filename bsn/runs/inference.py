@@ -7,12 +7,12 @@ from pathlib import Path
 
 import torch
 
-from bsn import checkpoint
-from bsn.actor import DeterministicPolicy, FactorizedActor, build_actor
-from bsn.graph import StrategyGraph
-from bsn.resolve import resolve
-from bsn.run_dir import CONFIG, read_json
-from bsn.spec import Spec
+from bsn.runs import checkpoint
+from bsn.policy.actor import DeterministicPolicy, FactorizedActor, build_actor
+from bsn.graph.strategy import StrategyGraph
+from bsn.graph.resolve import resolve
+from bsn.runs.run_dir import CONFIG, read_json
+from bsn.spec.models import Spec
 
 
 class RunError(Exception):

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bsn.results import ResultsDB
+from bsn.study.results import ResultsDB
 
 TABLE_STEPS = (100_000, 300_000, 1_000_000)
 LATE_FRACTION = 0.2  # the "last 20%" column averages evaluations after 80% of the budget

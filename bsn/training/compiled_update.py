@@ -21,7 +21,7 @@ from collections.abc import Callable
 import torch
 from torch.func import functional_call, grad_and_value
 
-from bsn import losses
+from bsn.training import losses
 
 # Per-agent scalars the graph reads: Adam's settings of each optimiser group.
 AdamSettings = tuple[float, float, float, float]  # lr, beta1, beta2, eps

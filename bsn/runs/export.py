@@ -6,7 +6,7 @@ from pathlib import Path
 
 import torch
 
-from bsn.inference import LoadedPolicy
+from bsn.runs.inference import LoadedPolicy
 
 FORMATS = ("onnx", "torchscript")
 

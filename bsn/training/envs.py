@@ -7,7 +7,7 @@ import numpy as np
 import torch
 
 from bsn.robots.gym_model import make_env
-from bsn.spec import Spec
+from bsn.spec.models import Spec
 
 
 class EnvError(Exception):

@@ -12,7 +12,7 @@ from pathlib import Path
 
 import graphviz
 
-from bsn.graph import StrategyGraph
+from bsn.graph.strategy import StrategyGraph
 
 FORMATS = ("svg", "png", "pdf", "dot")
 

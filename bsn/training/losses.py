@@ -12,8 +12,8 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from bsn.actor import FactorizedActor
-from bsn.buffer import Batch
+from bsn.policy.actor import FactorizedActor
+from bsn.training.buffer import Batch
 
 
 def entropy_term(node_lp: torch.Tensor, alpha: torch.Tensor, aggregation: str) -> torch.Tensor:

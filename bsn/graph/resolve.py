@@ -12,9 +12,9 @@ import re
 import networkx as nx
 
 from bsn.errors import Problem, RobotModelError, SpecError
-from bsn.graph import StrategyGraph, TacticNode
+from bsn.graph.strategy import StrategyGraph, TacticNode
 from bsn.robots import RobotModel, load_robot
-from bsn.spec import Spec
+from bsn.spec.models import Spec
 
 _RANGE = re.compile(r"^\s*(\d+)\s*\.\.\s*(\d+)\s*$")
 _REGEX_CHARS = set(".*+?[](){}|^$\\")

@@ -1,6 +1,6 @@
 """StrategyGraph: a resolved BSN, the DAG of tactics with their action slices.
 
-Built by `bsn.resolve` from a spec and a robot model; read by the actor, the
+Built by `bsn.graph.resolve` from a spec and a robot model; read by the actor, the
 trainer and the diagrams. It knows nothing of torch or training.
 """
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-from bsn.networks import EnsembleMLP
+from bsn.policy.networks import EnsembleMLP
 
 
 class QEnsemble(nn.Module):

@@ -20,14 +20,15 @@ import numpy as np
 import torch
 import yaml
 
-from bsn import checkpoint, envs
-from bsn.agent import BSACAgent
-from bsn.buffer import ReplayBuffer
-from bsn.evaluation import EVAL_SEED_OFFSET, evaluate
-from bsn.inference import RunError, spec_of_run
-from bsn.resolve import resolve
-from bsn.run_dir import CONFIG, EVALUATIONS, METRICS, CsvLog, package_versions, write_json
-from bsn.spec import Spec, TrainConfig, load_spec
+from bsn.graph.resolve import resolve
+from bsn.runs import checkpoint
+from bsn.runs.inference import RunError, spec_of_run
+from bsn.runs.run_dir import CONFIG, EVALUATIONS, METRICS, CsvLog, package_versions, write_json
+from bsn.spec.models import Spec, TrainConfig, load_spec
+from bsn.training import envs
+from bsn.training.agent import BSACAgent
+from bsn.training.buffer import ReplayBuffer
+from bsn.training.evaluation import EVAL_SEED_OFFSET, evaluate
 
 
 class TrainingError(Exception):
@@ -265,7 +266,7 @@ class Trainer:
         self.env.close()
         self.eval_env.close()
         if self.evaluations:
-            from bsn.plots import plot_learning_curve
+            from bsn.runs.plots import plot_learning_curve
 
             plot_learning_curve(self.run_dir / EVALUATIONS, self.run_dir / "curve.png", title=self.spec.name)
 
