@@ -1,15 +1,20 @@
 """Training speed of bsn against Stable-Baselines3 SAC, measured in one run.
 
-    python benchmarks/bench_speed.py                 # the README table (a few minutes)
+    python benchmarks/bench_speed.py                 # the README tables (10-15 minutes on 2 cores)
     python benchmarks/bench_speed.py --steps 500     # quicker, noisier
+    python benchmarks/bench_speed.py --device cuda   # networks and update on the GPU (SB3 too)
 
-Part 1: environment steps per second on Hopper-v5 after warm-up, one gradient update
-per step, batch 256, 256x256 networks, for bsn SAC (hopper_1p), bsn BSAC (hopper_3p)
-and SB3 SAC, with the same number of torch threads, advanced in interleaved rounds of
---chunk steps (the median round counts); prints the ratios to SB3.
-Each bsn row is repeated with `train.precision: bfloat16`, with `train.compile: true`
-(torch.compile of the whole update; its one-off compilation happens before timing and is printed),
-and with both.
+Prints the CPU model, torch's CPU capability and whether bf16 is native; rows in bf16 are left out
+where it is emulated (--emulated-bf16 keeps them: about 15x slower).
+Part 1: environment steps per second on Hopper-v5 after warm-up, one gradient update per step,
+batch 256, 256x256 networks, for bsn SAC (hopper_1p), bsn BSAC (hopper_3p) and SB3 SAC, with the
+same number of torch threads, advanced in interleaved rounds of --chunk steps (the median round
+counts). Each bsn spec runs with its defaults (no speed flags: `compile: auto`, `precision: auto`,
+as a 100,000-step run resolves them), eagerly in float32, compiled in float32, and compiled in bf16.
+Then the whole 100,000-step run each would make, from the measured parts: 5,000 random warm-up steps,
+the first update (the compilation, when compiled) and 95,000 steps at the measured rate; and the
+break-even of compiling (how many updates repay the first update's compilation), from which
+`compile: auto` takes its threshold (bsn/training/runtime.py).
 Part 2: time of one update for walker2d_5p (separate and shared trunks, and the shared
 trunk with 32-wide heads) against walker2d_1p, beside the ratio of their floating-point operations (counted by
 torch.utils.flop_counter on the same update, eagerly), in eager and compiled mode.
@@ -26,32 +31,31 @@ import numpy as np
 import torch
 
 import bsn
+from bsn.training import runtime
 from bsn.training.agent import BSACAgent
 from bsn.training.buffer import ReplayBuffer
 from bsn.training.trainer import Trainer
 
 SPECS = Path(__file__).resolve().parent.parent / "specs"
-WARMUP = 1_000  # random steps that fill the buffer before updates start
+RUN_STEPS = 100_000  # the run the "defaults" rows stand for
+WARMUP = 5_000  # random steps before updates start: bsn's default and SB3's learning_starts here
 
 
 class BsnRunner:
-    """A bsn Trainer stepped in chunks: env step, then its gradient update."""
+    """A bsn Trainer for a RUN_STEPS run, stepped in chunks through its public `advance`."""
 
-    def __init__(self, spec_name: str, tmp: Path, precision: str = "float32", compile: bool = False):
+    def __init__(self, spec_name: str, tmp: Path, label: str, device: str, **speed):
         spec = bsn.load_spec(SPECS / f"{spec_name}.yaml")
-        overrides = {
-            "random_steps": WARMUP,
-            "learning_starts": WARMUP,
-            "eval_every": 10**9,
-            "checkpoint_every": 10**9,
-            "log_every": 10**9,
-            "precision": precision,
-            "compile": compile,
-        }
-        spec = bsn.training.trainer.apply_overrides(spec, overrides)
-        run_dir = tmp / f"{spec_name}_{precision}_{'compiled' if compile else 'eager'}"
-        self.trainer = Trainer(spec, run_dir, seed=0, total_steps=10**9, threads=None, progress=False)
-        self.run(WARMUP - 1)  # fill the buffer; the next step is the first with an update
+        never = 10**9
+        overrides = {"eval_every": never, "checkpoint_every": never, "log_every": never, "device": device, **speed}
+        spec = bsn.spec.apply_overrides(spec, overrides)
+        assert spec.train.random_steps == spec.train.learning_starts == WARMUP
+        run_dir = tmp / label.replace(" ", "_").replace(",", "")
+        self.trainer = Trainer(spec, run_dir, seed=0, total_steps=RUN_STEPS, threads=None, progress=False)
+        self.runtime = self.trainer.runtime
+        start = time.perf_counter()
+        self.run(WARMUP - 1)  # random actions fill the buffer; the next step is the first with an update
+        self.warmup_s = time.perf_counter() - start
         start = time.perf_counter()
         self.run(1)
         self.first_update_s = time.perf_counter() - start  # includes the compilation, if any
@@ -60,15 +64,13 @@ class BsnRunner:
         self.run(20)  # a few updates so allocators settle
 
     def run(self, steps: int) -> None:
-        for _ in range(steps):
-            self.trainer._env_step()
-            self.trainer._learn()
+        self.trainer.advance(steps)
 
 
 class Sb3Runner:
     """SB3 SAC with bsn's network sizes, batch and UTD, advanced by repeated learn() calls."""
 
-    def __init__(self):
+    def __init__(self, device: str):
         import gymnasium as gym
         from stable_baselines3 import SAC
 
@@ -80,10 +82,13 @@ class Sb3Runner:
             train_freq=1,
             gradient_steps=1,
             seed=0,
-            device="cpu",
+            device=device,
             policy_kwargs={"net_arch": [256, 256]},
         )
-        self.run(WARMUP + 20)
+        start = time.perf_counter()
+        self.run(WARMUP)
+        self.warmup_s, self.first_update_s = time.perf_counter() - start, 0.0
+        self.run(20)
 
     def run(self, steps: int) -> None:
         self.model.learn(steps, reset_num_timesteps=False)
@@ -101,6 +106,11 @@ def steps_per_second(runners: dict[str, object], steps: int, chunk: int) -> dict
     return {name: float(np.median(r)) for name, r in rates.items()}
 
 
+def whole_run_seconds(runner, rate: float) -> float:
+    """A RUN_STEPS run from its measured parts: warm-up, the first update, the rest at `rate`."""
+    return runner.warmup_s + runner.first_update_s + (RUN_STEPS - WARMUP - 1) / rate
+
+
 class UpdateRunner:
     """One agent's update step on synthetic batches, with its FLOPs counted once."""
 
@@ -113,6 +123,7 @@ class UpdateRunner:
         hidden: int | None = None,
         compile: bool = False,
         head_hidden: int | None = None,
+        device: str = "cpu",
     ):
         from torch.utils.flop_counter import FlopCounterMode
 
@@ -120,6 +131,7 @@ class UpdateRunner:
         spec.policy.trunk = trunk
         spec.train.precision = precision
         spec.train.compile = compile
+        spec.train.device = device
         if hidden:
             spec.policy.hidden = spec.train.critic_hidden = [hidden, hidden]
         if head_hidden:
@@ -127,7 +139,7 @@ class UpdateRunner:
         graph = bsn.resolve(spec)
         torch.manual_seed(0)
         self.agent = BSACAgent(graph, obs_dim, spec.policy, spec.train)
-        buffer = ReplayBuffer(4096, obs_dim, graph.action_dim)
+        buffer = ReplayBuffer(4096, obs_dim, graph.action_dim, device=self.agent.device)
         for _ in range(4096):
             obs, next_obs = np.random.randn(obs_dim), np.random.randn(obs_dim)
             buffer.add(obs, np.random.uniform(-1, 1, graph.action_dim), 1.0, next_obs, False)
@@ -153,33 +165,79 @@ def main() -> None:
     parser.add_argument("--chunk", type=int, default=250, help="steps per configuration per interleaved round")
     parser.add_argument("--updates", type=int, default=300, help="timed updates per configuration in part 2")
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--device", default="cpu", choices=["cpu", "cuda"])
+    parser.add_argument("--emulated-bf16", action="store_true", help="time bf16 rows even where bf16 is emulated")
+    parser.add_argument("--part", type=int, nargs="*", default=[1, 2, 3], help="which parts to run")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
+
+    device = runtime.resolve_device(args.device)
+    native = runtime.native_bf16(device)
+    bf16 = native or args.emulated_bf16
+    where = torch.cuda.get_device_name() if device == "cuda" else "no GPU"
+    print(
+        f"CPU: {runtime.cpu_model()}, torch CPU capability {runtime.cpu_capability()}, native bf16 on {device}: "
+        f"{'yes' if native else 'no (bf16 rows ' + ('emulated' if bf16 else 'left out') + ')'}; {where}"
+    )
+    print(f"torch {torch.__version__}, {args.threads} threads, {args.steps} timed steps after {WARMUP} warm-up steps")
+    if 1 in args.part:
+        part1(args, device, bf16)
+    if 2 in args.part:
+        part2(args, device, bf16)
+    if 3 in args.part and bf16:
+        part3(args, device)
+
+
+def part1(args, device: str, bf16: bool) -> None:
     import tempfile
 
-    print(f"torch {torch.__version__}, {args.threads} threads, {args.steps} timed steps after {WARMUP} warm-up")
     with tempfile.TemporaryDirectory() as tmp:
-        runners = {"SB3 SAC": Sb3Runner()}
+        runners = {"SB3 SAC": Sb3Runner(device)}
         for name in ("hopper_1p", "hopper_3p"):
-            runners[f"bsn {name}"] = BsnRunner(name, Path(tmp))
-            runners[f"bsn {name}, bf16"] = BsnRunner(name, Path(tmp), "bfloat16")
-            runners[f"bsn {name}, compiled"] = BsnRunner(name, Path(tmp), compile=True)
-            runners[f"bsn {name}, compiled, bf16"] = BsnRunner(name, Path(tmp), "bfloat16", compile=True)
+            rows = {
+                f"bsn {name}, defaults": {},
+                f"bsn {name}, eager": {"compile": False, "precision": "float32"},
+                f"bsn {name}, compiled": {"compile": True, "precision": "float32"},
+            }
+            if bf16:
+                rows[f"bsn {name}, compiled, bf16"] = {"compile": True, "precision": "bfloat16"}
+            for label, speed in rows.items():
+                runners[label] = BsnRunner(name, Path(tmp), label, device, **speed)
         rates = steps_per_second(runners, args.steps, args.chunk)
     sb3 = rates["SB3 SAC"]
-    print("\n| Hopper-v5, UTD 1, batch 256, 256x256 | steps/s | vs SB3 SAC |")
-    print("|---|---:|---:|")
+    sb3_run = whole_run_seconds(runners["SB3 SAC"], sb3)
+    print(f"\n| Hopper-v5, UTD 1, batch 256, 256x256 | steps/s | vs SB3 SAC | {RUN_STEPS:,}-step run | vs SB3 SAC |")
+    print("|---|---:|---:|---:|---:|")
     for name, rate in rates.items():
-        print(f"| {name} | {rate:.0f} | {rate / sb3:.2f}x |")
+        whole = whole_run_seconds(runners[name], rate)
+        print(f"| {name} | {rate:.0f} | {rate / sb3:.2f}x | {whole / 60:.1f} min | {sb3_run / whole:.2f}x |")
+    print()
     for name, runner in runners.items():
-        if "compiled" in name:
-            print(f"first update of {name} (compiling): {runner.first_update_s:.1f} s")
+        if isinstance(runner, BsnRunner):
+            r = runner.runtime
+            print(
+                f"{name}: {'compiled' if r.compile else 'eager'} {r.precision}; warm-up {runner.warmup_s:.1f} s, "
+                f"first update {runner.first_update_s:.1f} s"
+            )
+    for name in ("hopper_1p", "hopper_3p"):
+        for mode in ("compiled", "compiled, bf16"):
+            label = f"bsn {name}, {mode}"
+            if label not in rates:
+                continue
+            saved = 1 / rates[f"bsn {name}, eager"] - 1 / rates[label]  # seconds per step
+            paid = runners[label].first_update_s
+            breakeven = f"{paid / saved:,.0f} updates" if saved > 0 else "never (no faster)"
+            print(f"break-even of {label} against eager float32: {breakeven} ({paid:.1f} s to compile)")
 
+
+def part2(args, device: str, bf16: bool) -> None:
     print(
         "\n| update cost (walker2d, batch 256) | ms/update | time vs 1P (same mode) | FLOPs vs 1P | time ratio / FLOP ratio |"
     )
     print("|---|---:|---:|---:|---:|")
-    modes = {"": ("float32", False), ", compiled": ("float32", True), ", compiled, bf16": ("bfloat16", True)}
+    modes = {"": ("float32", False), ", compiled": ("float32", True)}
+    if bf16:
+        modes[", compiled, bf16"] = ("bfloat16", True)
     updaters, flops, base = {}, {}, {}
     # The last row: the shared trunk with 32-wide heads (1.14x SAC-1P's FLOPs instead of 1.28x), to see
     # how much of its cost is the heads' arithmetic and how much its sequential levels.
@@ -192,7 +250,9 @@ def main() -> None:
     for mode, (precision, compiled) in modes.items():
         for spec_name, trunk, head_hidden, name in rows:
             label = name + mode
-            updaters[label] = UpdateRunner(spec_name, trunk, precision, compile=compiled, head_hidden=head_hidden)
+            updaters[label] = UpdateRunner(
+                spec_name, trunk, precision, compile=compiled, head_hidden=head_hidden, device=device
+            )
             # FLOPs are counted on the eager row (compiled kernels bypass the counter); each row is
             # compared with the 1P row of its own mode.
             flops[label] = flops.get(label.removesuffix(mode)) or updaters[label].flops
@@ -205,9 +265,11 @@ def main() -> None:
             f"| {label} | {t * 1e3:.2f} | {t / base_t:.2f}x | {f / base_f:.2f}x | {(t / base_t) / (f / base_f):.2f} |"
         )
 
+
+def part3(args, device: str) -> None:
     print("\n| update time, walker2d_1p with 1024x1024 networks | ms/update | vs float32 |")
     print("|---|---:|---:|")
-    wide = {p: UpdateRunner("walker2d_1p", "separate", p, hidden=1024) for p in ("float32", "bfloat16")}
+    wide = {p: UpdateRunner("walker2d_1p", "separate", p, hidden=1024, device=device) for p in ("float32", "bfloat16")}
     wide_rate = steps_per_second(wide, max(6, args.updates // 10), max(1, args.updates // 60))
     for precision, rate in wide_rate.items():
         print(f"| {precision} | {1e3 / rate:.1f} | {wide_rate['float32'] / rate:.2f}x |")

@@ -46,6 +46,13 @@ def _user_errors(*known: type[Exception]):
         raise _fail(str(exc)) from None
 
 
+def _headless_gl() -> None:
+    """Offscreen rendering through EGL unless the user chose a GL; must precede MuJoCo's GL import."""
+    import os
+
+    os.environ.setdefault("MUJOCO_GL", "egl")
+
+
 @app.command()
 def validate(
     specs: Annotated[list[Path], typer.Argument(help="Spec files to check.")],
@@ -78,9 +85,7 @@ def draw(
     from bsn.graph.draw import draw as draw_graph
 
     if render:
-        import os
-
-        os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; must precede MuJoCo's GL import
+        _headless_gl()
         from bsn.errors import RobotModelError
         from bsn.runs.video import RenderError, draw_with_render, mujoco_model_for
 
@@ -167,6 +172,9 @@ def train(
     checkpoint_every: Annotated[int | None, typer.Option(help="Environment steps between checkpoints.")] = None,
     set_: Annotated[list[str] | None, typer.Option("--set", help="Override a train field: train.KEY=VALUE.")] = None,
     resume: Annotated[Path | None, typer.Option(help="Continue the run in this directory.")] = None,
+    device: Annotated[
+        str | None, typer.Option(help="auto, cpu or cuda (default: the spec's train.device, auto).")
+    ] = None,
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
 ) -> None:
     """Train a spec with BSAC (or continue a run with --resume)."""
@@ -181,7 +189,7 @@ def train(
         if resume is not None:
             if spec is not None or set_:
                 raise _fail("--resume continues a run with its recorded spec; do not pass a spec or --set")
-            result = resume_run(resume, steps=steps, progress=progress, log=out.print)
+            result = resume_run(resume, steps=steps, device=device, progress=progress, log=out.print)
         elif spec is None:
             raise _fail("give a spec file, or --resume RUN_DIR")
         else:
@@ -195,6 +203,7 @@ def train(
                 eval_episodes=eval_episodes,
                 checkpoint_every=checkpoint_every,
                 overrides=set_ or None,
+                device=device,
                 progress=progress,
                 log=out.print,
             )
@@ -257,43 +266,31 @@ def evaluate_run(
     seed: Annotated[int, typer.Option(help="Episode k is reset with seed SEED + k.")] = 0,
     video: Annotated[Path | None, typer.Option(help="Also render one episode to this .mp4 or .gif.")] = None,
     color_tactics: Annotated[bool, typer.Option(help="Colour each body by the tactic that drives it.")] = False,
+    device: Annotated[str, typer.Option(help="auto, cpu or cuda: where the policy runs.")] = "cpu",
 ) -> None:
     """Mean, std and every return of a run's deterministic policy over seeded episodes."""
-    import os
-
-    os.environ.setdefault("MUJOCO_GL", "egl")  # headless offscreen rendering; must precede MuJoCo's GL import
     import numpy as np
-    import torch
 
-    from bsn.runs.inference import RunError, load_policy
-    from bsn.training.envs import EnvError, make_training_env
-    from bsn.training.evaluation import evaluate
+    from bsn.runs.inference import RunError, evaluate_run
+    from bsn.runs.video import RenderError
+    from bsn.training.envs import EnvError
+    from bsn.training.runtime import DeviceError
 
-    with _user_errors(RunError, EnvError, OSError):
-        loaded = load_policy(run_dir)
-        env = make_training_env(loaded.spec)
-    policy_net = loaded.deterministic
-
-    def policy(obs):
-        with torch.no_grad():
-            return policy_net(torch.as_tensor(obs, dtype=torch.float32)[None])[0].numpy()
-
-    returns = evaluate(policy, env, episodes, seed)
+    _headless_gl()
+    try:
+        result = evaluate_run(run_dir, episodes, seed, device, video, color_tactics)
+    except RenderError as exc:
+        raise _fail(f"no video: {exc}") from None
+    except (RunError, EnvError, DeviceError, OSError) as exc:
+        raise _fail(str(exc)) from None
+    returns = result.returns
     out.print(
-        f"{loaded.spec.name} at step {loaded.step}: mean {np.mean(returns):.1f}, std {np.std(returns):.1f} "
+        f"{result.name} at step {result.step}: mean {np.mean(returns):.1f}, std {np.std(returns):.1f} "
         f"over {episodes} episodes (seeds {seed}..{seed + episodes - 1})"
     )
     out.print("returns: " + ", ".join(f"{r:.1f}" for r in returns))
-    if video is not None:
-        from bsn.runs.video import RenderError, record_episode
-
-        try:
-            ret = record_episode(env, policy, seed, video, graph=loaded.graph if color_tactics else None)
-        except RenderError as exc:
-            env.close()
-            raise _fail(f"no video: {exc}") from None
-        out.print(f"wrote {video} (episode seed {seed}, return {ret:.1f})")
-    env.close()
+    if result.video is not None:
+        out.print(f"wrote {result.video} (episode seed {seed}, return {result.video_return:.1f})")
 
 
 @app.command()
@@ -315,6 +312,12 @@ def compare(
     progress_every: Annotated[
         float, typer.Option(help="Seconds between lines on how far the runs under way are (0: none).")
     ] = 300.0,
+    precision: Annotated[
+        str, typer.Option(help="train.precision of every bsn run (one for all, so machines do not confound it).")
+    ] = "float32",
+    device: Annotated[
+        str, typer.Option(help="auto, cpu or cuda for the bsn runs (SB3 runs stay on the CPU).")
+    ] = "auto",
 ) -> None:
     """Run bsn specs and SB3 baselines on the same env, budget, seeds and evaluation protocol."""
     from bsn.study.compare import CompareError, parse_algos
@@ -333,6 +336,8 @@ def compare(
             use_ray=ray or ray_address is not None,
             ray_address=ray_address,
             progress_every=progress_every,
+            precision=precision,
+            device=device,
             log=out.print,
         )
     failed = [o for o in outcomes if o["status"] == "failed"]

@@ -33,8 +33,8 @@ def write_spec(tmp_path):
     return write
 
 
-def broken_toolchain():
-    """Stands in for bsn.training.compiled_update.compiled on a machine without a C++ compiler: the compiled
+def broken_toolchain(device="cpu"):
+    """Stands in for bsn.training.update.compiled on a machine without a C++ compiler: the compiled
     update raises what torch.compile raises there, at its first call."""
     from torch._dynamo.exc import BackendCompilerFailed
     from torch._inductor.exc import InvalidCxxCompiler

@@ -235,7 +235,7 @@ def test_compiled_and_eager_runs_resume_each_other():
 
 
 def test_a_failed_compilation_falls_back_to_the_eager_update(monkeypatch):
-    from bsn.training import compiled_update
+    from bsn.training import update as compiled_update
 
     monkeypatch.setattr(compiled_update, "compiled", broken_toolchain)
     eager, compiled = make_agent("hopper_3p"), make_agent("hopper_3p", compile=True)
@@ -253,19 +253,20 @@ def test_a_graph_break_is_an_error_not_a_fallback(monkeypatch):
     """Only a failing compiler backend falls back; anything else dynamo raises is a bsn bug."""
     from torch._dynamo.exc import Unsupported
 
-    from bsn.training import compiled_update
+    from bsn.training import update as compiled_update
 
     def graph_break(*args):
         raise Unsupported("a graph break in the update")
 
-    monkeypatch.setattr(compiled_update, "compiled", lambda: graph_break)
+    monkeypatch.setattr(compiled_update, "compiled", lambda device="cpu": graph_break)
     with pytest.raises(Unsupported):
         make_agent("hopper_3p", compile=True).update(batches(1)[0])
 
 
-def test_cached_fused_adam_step_equals_torch_adam_and_survives_a_reload():
+def test_fused_adam_step_equals_torch_adam_and_survives_a_reload():
+    """bsn's eager step (torch's fused kernel on lists read from the optimiser) is torch.optim.Adam.step()."""
     fast, ref = make_agent("walker2d_5p", alpha_lr=1e-2), make_agent("walker2d_5p", alpha_lr=1e-2)
-    ref._actor_step, ref._critic_step = ref.actor_opt.step, ref.critic_opt.step  # torch's own path
+    ref._eager_steps._step = lambda opt: opt.step()  # torch's own path
     data = batches(4, action_dim=6)
     for i, batch in enumerate(data):
         if i == 2:  # a checkpoint round trip swaps the optimiser state tensors the cached lists point at
@@ -274,7 +275,6 @@ def test_cached_fused_adam_step_equals_torch_adam_and_survives_a_reload():
         fast.update(batch)
         torch.manual_seed(i)
         ref.update(batch)
-    assert fast._critic_step.groups  # the cached path was taken
     for (name, p), q in zip(fast.named_parameters(), ref.parameters(), strict=True):
         assert torch.equal(p, q), name
     for opt_fast, opt_ref in ((fast.actor_opt, ref.actor_opt), (fast.critic_opt, ref.critic_opt)):
@@ -283,3 +283,14 @@ def test_cached_fused_adam_step_equals_torch_adam_and_survives_a_reload():
         for k in states_ref:
             for name in ("step", "exp_avg", "exp_avg_sq"):
                 assert torch.equal(states_fast[k][name], states_ref[k][name]), (k, name)
+
+
+@pytest.mark.parametrize("preset", ["sac", "paper"])
+def test_update_metrics_are_exactly_the_named_columns(preset):
+    """metrics.csv's header comes from `metric_names`; the update returns exactly those names."""
+    agent = make_agent("walker2d_5p", preset=preset, value_network=preset == "paper")
+    _, metrics = agent.update(batches(1, action_dim=6)[0], want_metrics=True)
+    assert list(metrics) == [n for n in agent.metric_names() if n in metrics]
+    assert set(metrics) == set(agent.metric_names())
+    assert ("losses/value" in metrics) == (preset == "paper")
+    assert all(f"tactic/{t}/entropy" in metrics for t in agent.actor.graph.order)

@@ -73,7 +73,7 @@ def test_generated_code_is_ruff_clean(tmp_path):
 def test_generated_actor_loads_a_checkpoint(tmp_path):
     from bsn.training.trainer import train
 
-    spec = bsn.training.trainer.apply_overrides(
+    spec = bsn.spec.apply_overrides(
         bsn.load_spec(SPECS / "hopper_3p.yaml"),
         {"random_steps": 50, "learning_starts": 64, "batch_size": 32, "eval_every": 100, "eval_episodes": 1},
     )

@@ -19,7 +19,7 @@ runner = CliRunner()
 def run_dir(tmp_path_factory):
     from bsn.training.trainer import train
 
-    spec = bsn.training.trainer.apply_overrides(
+    spec = bsn.spec.apply_overrides(
         bsn.load_spec(SPECS / "walker2d_5p.yaml"),
         {"random_steps": 50, "learning_starts": 64, "batch_size": 32, "eval_every": 100, "eval_episodes": 1},
     )

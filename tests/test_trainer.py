@@ -92,7 +92,7 @@ def test_interrupted_and_resumed_equals_straight_through(write_spec, tmp_path, m
 
 
 def test_a_failed_compilation_is_reported_and_training_goes_on_eagerly(write_spec, tmp_path, monkeypatch):
-    from bsn.training import compiled_update
+    from bsn.training import update as compiled_update
 
     monkeypatch.setattr(compiled_update, "compiled", broken_toolchain)
     messages = []

@@ -173,6 +173,17 @@ class FactorizedActor(nn.Module):
         bucket_rows = torch.cat([self._flat_groups[i].rows for b in self._buckets for i in b.groups])
         self._lp_order = torch.argsort(bucket_rows)
 
+    def _apply(self, fn, recurse=True):
+        """`.to(device)` and friends move the groups' index and mask tensors too (they are not buffers:
+        they live in small dataclasses, so each group's parts stay together)."""
+        super()._apply(fn, recurse)
+        for holder in [*self._flat_groups, *self._buckets]:
+            for name, value in vars(holder).items():
+                if isinstance(value, torch.Tensor):
+                    setattr(holder, name, fn(value))
+        self._lp_order = fn(self._lp_order)
+        return self
+
     def _make_group(self, names, order_row, context_dim, layers, act) -> _Group:
         graph = self.graph
         nodes = [graph.node(n) for n in names]

@@ -74,3 +74,50 @@ def load_policy(run_dir: Path, checkpoint_path: Path | None = None) -> LoadedPol
     actor.load_state_dict(weights)
     actor.eval()
     return LoadedPolicy(spec, graph, actor, int(state["step"]), Path(path))
+
+
+@dataclass
+class RunEvaluation:
+    """Returns of a run's deterministic policy over seeded episodes (and of a recorded episode)."""
+
+    name: str
+    step: int
+    seed: int
+    returns: list[float]
+    video: Path | None = None
+    video_return: float | None = None
+
+
+def evaluate_run(
+    run_dir: Path,
+    episodes: int = 10,
+    seed: int = 0,
+    device: str = "cpu",
+    video: Path | None = None,
+    color_tactics: bool = False,
+) -> RunEvaluation:
+    """Episode k reset with seed `seed + k`; with `video`, one more episode (seed `seed`) is rendered to
+    it. The environment is closed whatever happens. Raises RunError, EnvError, DeviceError, RenderError."""
+    from bsn.training.envs import make_training_env
+    from bsn.training.evaluation import evaluate
+    from bsn.training.runtime import resolve_device
+
+    torch_device = torch.device(resolve_device(device))
+    loaded = load_policy(run_dir)
+    net = loaded.deterministic.to(torch_device)
+
+    def policy(obs):
+        with torch.no_grad():
+            return net(torch.as_tensor(obs, dtype=torch.float32, device=torch_device)[None])[0].cpu().numpy()
+
+    env = make_training_env(loaded.spec)
+    try:
+        result = RunEvaluation(loaded.spec.name, loaded.step, seed, evaluate(policy, env, episodes, seed))
+        if video is not None:
+            from bsn.runs.video import record_episode
+
+            graph = loaded.graph if color_tactics else None
+            result.video, result.video_return = video, record_episode(env, policy, seed, video, graph=graph)
+    finally:
+        env.close()
+    return result

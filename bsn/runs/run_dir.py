@@ -45,13 +45,15 @@ class CsvLog:
                 header = next(csv.reader(f), None)
             self.fields = header or None
 
-    def write(self, row: dict) -> None:
+    def write(self, row: dict, fields: list[str] | None = None) -> None:
+        """Append a row; the first write fixes the header (`fields`, or the row's keys). Missing
+        columns are left empty; a name that is not a column raises ValueError."""
         if self.fields is None:
-            self.fields = list(row)
+            self.fields = list(fields or row)
             with open(self.path, "w", newline="") as f:
                 csv.writer(f).writerow(self.fields)
         with open(self.path, "a", newline="") as f:
-            csv.DictWriter(f, self.fields, extrasaction="ignore").writerow(row)
+            csv.DictWriter(f, self.fields).writerow(row)  # an unknown name is an error, never a dropped column
 
     def truncate_after(self, step: int) -> None:
         """Drop rows logged after `step` (they came after the checkpoint we resume from)."""

@@ -2,5 +2,15 @@
 and `--set` overrides (`overrides`). Knows no torch and no robot model."""
 
 from bsn.spec.models import PolicySettings, Spec, TrainConfig, json_schema, load_spec, spec_from_data
+from bsn.spec.overrides import OverrideError, apply_overrides
 
-__all__ = ["PolicySettings", "Spec", "TrainConfig", "json_schema", "load_spec", "spec_from_data"]
+__all__ = [
+    "OverrideError",
+    "PolicySettings",
+    "Spec",
+    "TrainConfig",
+    "apply_overrides",
+    "json_schema",
+    "load_spec",
+    "spec_from_data",
+]

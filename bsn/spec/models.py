@@ -141,19 +141,28 @@ class TrainConfig(_Strict):
     critic_lr: float = Field(3e-4, gt=0)
     alpha_lr: float = Field(3e-4, gt=0)
     utd_ratio: PositiveInt = Field(1, description="Gradient updates per environment step.")
-    precision: Literal["float32", "bfloat16"] = Field(
-        "float32",
+    precision: Literal["auto", "float32", "bfloat16"] = Field(
+        "auto",
         description="Precision of the wide matrix products of the update (layers at least 64 wide on both "
         "sides: hidden-to-hidden, and a shared encoder's features with the heads reading them). 'bfloat16' "
-        "runs them on the CPU's bf16 matrix units; weights, optimiser state, layers on observations and "
-        "actions, outputs and losses stay float32. Acting, evaluation and export are always float32.",
+        "runs them on bf16 matrix units; weights, optimiser state, layers on observations and actions, "
+        "outputs and losses stay float32. 'auto': bfloat16 where the hardware has native bf16 (a CPU with "
+        "AMX or AVX512-BF16, a CUDA GPU with bf16) and the update is compiled, float32 elsewhere; an "
+        "explicit 'bfloat16' where bf16 is emulated warns (about 15x slower updates). Acting, evaluation "
+        "and export are always float32.",
     )
-    compile: bool = Field(
-        False,
+    compile: bool | Literal["auto"] = Field(
+        "auto",
         description="Compile the whole update (critic step, actor and temperature step, target update) "
         "into one graph with torch.compile: ~1.4-2x faster updates after a one-off compilation at the "
         "first update (seconds with a warm Inductor cache, up to ~40 s cold). Same arithmetic and random "
-        "draws as eager mode, up to float rounding.",
+        "draws as eager mode, up to float rounding. 'auto': compile when the run does at least 20,000 "
+        "updates (enough to repay the compilation) and a compiler is there; eager otherwise.",
+    )
+    device: Literal["auto", "cpu", "cuda"] = Field(
+        "auto",
+        description="Where the networks, the replay buffer and the update run ('auto': cuda when a GPU is "
+        "usable, else cpu). The environment always steps on the CPU.",
     )
     entropy: Literal["sum", "mean"] = Field(
         "sum",
@@ -221,6 +230,12 @@ class Spec(_Strict):
     def resolve_path(self, relative: str) -> Path:
         path = Path(relative).expanduser()
         return path if path.is_absolute() else self.base_dir / path
+
+    def with_train(self, train: TrainConfig) -> Spec:
+        """A copy with another train block, keeping where the spec came from (positions, folder)."""
+        new = self.model_copy(update={"train": train})
+        new._source, new._path = self._source, self._path
+        return new
 
     def env_kwargs(self) -> dict[str, Any]:
         """gymnasium.make kwargs, with a relative `xml_file` found next to the spec taken from there."""

@@ -73,16 +73,32 @@ def plan(
     workspace: Path,
     threads: int,
     sb3_checkpoint_every: int = CHECKPOINT_EVERY,
+    precision: str = "float32",
+    device: str = "auto",
 ) -> list[dict]:
-    """One picklable job per (algorithm, seed)."""
+    """One picklable job per (algorithm, seed). Every bsn run of a comparison uses `precision` (float32
+    unless asked otherwise), so a sweep spread over machines with and without native bf16 is not
+    confounded by it."""
     import bsn
+    from bsn.spec import OverrideError, apply_overrides
+    from bsn.training.runtime import DeviceError, resolve_device
+
+    try:
+        resolve_device(device)  # fail once here, not in every job
+    except DeviceError as exc:
+        raise CompareError(str(exc)) from None
 
     hashes = {}
+    train_overrides = {"precision": precision, "device": device}
     for algo in algos:
         if algo.spec_path is not None:
             spec = bsn.load_spec(algo.spec_path)
             if spec.robot.env != env:
                 raise CompareError(f"{algo.spec_path}: its robot is {spec.robot.env!r}, not --env {env}")
+            try:
+                spec = apply_overrides(spec, train_overrides)
+            except OverrideError as exc:
+                raise CompareError(str(exc)) from None
             dumped = json.dumps(spec.model_dump(mode="json"), sort_keys=True).encode()
             hashes[algo.label] = hashlib.sha1(dumped).hexdigest()[:12]
     jobs = []
@@ -102,6 +118,7 @@ def plan(
                     "workspace": str(workspace),
                     "threads": threads,
                     "sb3_checkpoint_every": sb3_checkpoint_every,
+                    "train_overrides": train_overrides,
                     "run_dir": str(workspace / "runs" / env / algo.label / f"seed{seed}-{steps}"),
                 }
             )
@@ -139,6 +156,7 @@ def run_job(job: dict) -> dict:
             from bsn.training.trainer import resume, train
 
             overrides = {"eval_every": job["eval_every"], "eval_episodes": job["eval_episodes"]}
+            overrides |= job.get("train_overrides", {})
             checkpoints = sorted((run_dir / "checkpoints").glob("ckpt_*.pt"))
             if (run_dir / "config.json").exists() and checkpoints:
                 step = int(checkpoints[-1].stem.split("_")[1])
@@ -223,6 +241,8 @@ def compare(
     use_ray: bool = False,
     sb3_checkpoint_every: int = CHECKPOINT_EVERY,
     progress_every: float = 300.0,
+    precision: str = "float32",
+    device: str = "auto",
     log: Callable[[str], None] = print,
 ) -> list[dict]:
     """Run every (algorithm, seed) job; returns their outcomes. Every `progress_every` seconds
@@ -231,7 +251,9 @@ def compare(
     ResultsDB(workspace / "results.db")  # create it before workers race to
     cores = os.cpu_count() or 1
     threads = max(1, cores // max(1, workers))
-    jobs = plan(env, algos, seeds, steps, eval_every, eval_episodes, workspace, threads, sb3_checkpoint_every)
+    jobs = plan(
+        env, algos, seeds, steps, eval_every, eval_episodes, workspace, threads, sb3_checkpoint_every, precision, device
+    )
     log(f"{len(jobs)} runs ({len(algos)} algorithms x {len(seeds)} seeds, {steps} steps each) -> {workspace}")
     stop = threading.Event()
     if progress_every > 0:

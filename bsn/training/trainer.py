@@ -18,14 +18,15 @@ from typing import Any
 
 import numpy as np
 import torch
-import yaml
 
 from bsn.graph.resolve import resolve
 from bsn.runs import checkpoint
 from bsn.runs.inference import RunError, spec_of_run
 from bsn.runs.run_dir import CONFIG, EVALUATIONS, METRICS, CsvLog, package_versions, write_json
-from bsn.spec.models import Spec, TrainConfig, load_spec
+from bsn.spec.models import Spec, load_spec
+from bsn.spec.overrides import OverrideError, apply_overrides
 from bsn.training import envs
+from bsn.training import runtime as runtimes
 from bsn.training.agent import BSACAgent
 from bsn.training.buffer import ReplayBuffer
 from bsn.training.evaluation import EVAL_SEED_OFFSET, evaluate
@@ -47,38 +48,6 @@ class TrainResult:
         return self.evaluations[-1]["mean"] if self.evaluations else None
 
 
-def apply_overrides(spec: Spec, overrides: dict[str, Any] | list[str] | None) -> Spec:
-    """Return a copy of `spec` with train fields replaced; list items are 'train.KEY=VALUE' strings."""
-    if not overrides:
-        return spec
-    if isinstance(overrides, list):
-        parsed = {}
-        for item in overrides:
-            key, sep, value = item.partition("=")
-            if not sep or not key.startswith("train.") or len(key) <= 6:
-                raise TrainingError(f"--set {item!r}: expected train.KEY=VALUE")
-            try:
-                parsed[key[6:]] = yaml.safe_load(value) if value else value
-            except yaml.YAMLError:
-                raise TrainingError(f"--set {item!r}: the value is not valid YAML") from None
-        overrides = parsed
-    unknown = sorted(set(overrides) - set(TrainConfig.model_fields))
-    if unknown:
-        raise TrainingError(
-            f"unknown train field(s) {', '.join(unknown)}; fields: {', '.join(TrainConfig.model_fields)}"
-        )
-    from pydantic import ValidationError
-
-    try:
-        train = TrainConfig.model_validate({**spec.train.model_dump(exclude_unset=True), **overrides})
-    except ValidationError as exc:
-        msgs = "; ".join(f"train.{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors(include_url=False))
-        raise TrainingError(msgs) from None
-    new = spec.model_copy(update={"train": train})
-    new._source, new._path = spec._source, spec._path
-    return new
-
-
 class Trainer:
     def __init__(
         self,
@@ -89,6 +58,7 @@ class Trainer:
         threads: int | None,
         progress: bool,
         spec_text: str | None = None,
+        runtime: runtimes.Runtime | None = None,
     ):
         self.spec, self.cfg = spec, spec.train
         self.run_dir, self.seed, self.total_steps = Path(run_dir), seed, total_steps
@@ -101,10 +71,14 @@ class Trainer:
         obs_dim = self.env.observation_space.shape[0]
         if self.graph.action_dim != self.env.action_space.shape[0]:
             raise TrainingError("the spec's actuators do not match the env's action space")
+        self.runtime = runtime or runtimes.for_config(self.cfg, planned_updates(self.cfg, total_steps))
+        self.device = self.runtime.torch_device
         torch.manual_seed(seed)
-        self.agent = BSACAgent(self.graph, obs_dim, spec.policy, self.cfg)
-        self._centre, self._half_range = self.agent.actor.centre.numpy(), self.agent.actor.half_range.numpy()
-        self.buffer = ReplayBuffer(min(self.cfg.buffer_size, total_steps), obs_dim, self.graph.action_dim, seed=seed)
+        self.agent = BSACAgent(self.graph, obs_dim, spec.policy, self.cfg, self.runtime)
+        actor = self.agent.actor
+        self._centre, self._half_range = actor.centre.cpu().numpy(), actor.half_range.cpu().numpy()
+        capacity = min(self.cfg.buffer_size, total_steps)
+        self.buffer = ReplayBuffer(capacity, obs_dim, self.graph.action_dim, seed=seed, device=self.device)
         self.rng = np.random.default_rng(seed)  # random warm-up actions
         self.step = self.episodes = self.updates = 0
         self.wall_time = 0.0
@@ -126,7 +100,7 @@ class Trainer:
         status = "finished"
         started = time.perf_counter() - self.wall_time
         bar = _Progress(self.total_steps, self.step, enabled=self.progress)
-        compile_pending = self.cfg.compile  # say why the first update stalls
+        compile_pending = self.runtime.compile  # say why the first update stalls
         try:
             with bar:
                 while self.step < self.total_steps:
@@ -159,13 +133,24 @@ class Trainer:
         self._finish()
         return TrainResult(self.run_dir, self.step, status, list(self.evaluations))
 
+    def advance(self, steps: int = 1) -> dict[str, float]:
+        """Take `steps` environment steps, each followed by its gradient updates, without logging,
+        evaluating or checkpointing (what `run` adds around each step). Returns the last step's
+        metrics (empty unless that step is a logging step). The public stepping API, e.g. for
+        benchmarks."""
+        metrics: dict[str, float] = {}
+        for _ in range(steps):
+            self._env_step()
+            metrics = self._learn()
+        return metrics
+
     def _env_step(self) -> None:
         cfg = self.cfg
         if self.step < cfg.random_steps:
             action = self.rng.uniform(-1.0, 1.0, self.graph.action_dim).astype(np.float32)
         else:
-            obs = torch.as_tensor(self.obs, dtype=torch.float32).unsqueeze(0)
-            action = self.agent.actor.act(obs, deterministic=False)[0].numpy()
+            obs = torch.as_tensor(self.obs, dtype=torch.float32, device=self.device).unsqueeze(0)
+            action = self.agent.actor.act(obs, deterministic=False)[0].cpu().numpy()
         env_action = self._centre + self._half_range * action  # actor.to_env, in NumPy (once per step)
         next_obs, reward, terminated, truncated, _ = self.env.step(env_action)
         # Bootstrap through time-limit truncation (the state is not terminal) unless the preset says otherwise.
@@ -214,7 +199,7 @@ class Trainer:
             "time/steps_per_s": round(self.step / max(self.wall_time, 1e-9), 2),
         }
         self.recent_returns = []
-        self.metrics.write({k: row.get(k, "") for k in self._metric_fields()})
+        self.metrics.write(row, fields=self._metric_fields())
         tb = self._writer()
         for k, v in row.items():
             if k not in ("step",) and isinstance(v, (int, float)) and not (isinstance(v, float) and math.isnan(v)):
@@ -223,20 +208,15 @@ class Trainer:
     def _metric_fields(self) -> list[str]:
         if self.metrics.fields:
             return self.metrics.fields
-        names = ["losses/critic", "losses/actor", "losses/temperature"] + (
-            ["losses/value"] if self.cfg.value_network else []
-        )
-        names += ["charts/q_mean", "charts/log_prob", "charts/alpha"]
-        for node in self.graph.order:
-            names += [f"tactic/{node}/log_prob", f"tactic/{node}/entropy", f"tactic/{node}/alpha"]
+        names = self.agent.metric_names()
         return ["step", "episodes", "updates", "charts/episode_return", *names, "time/wall_s", "time/steps_per_s"]
 
     def _evaluate(self) -> None:
         actor = self.agent.actor
 
         def policy(obs: np.ndarray) -> np.ndarray:
-            o = torch.as_tensor(obs, dtype=torch.float32).unsqueeze(0)
-            return actor.to_env(actor.act(o, deterministic=True))[0].numpy()
+            o = torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
+            return actor.to_env(actor.act(o, deterministic=True))[0].cpu().numpy()
 
         returns = evaluate(policy, self.eval_env, self.cfg.eval_episodes, self.seed + EVAL_SEED_OFFSET)
         record = {"step": self.step, "mean": float(np.mean(returns)), "std": float(np.std(returns)), "returns": returns}
@@ -281,6 +261,7 @@ class Trainer:
             "agent": self.agent.training_state(),
             "buffer": self.buffer.state_dict(with_data=self.cfg.save_buffer),
             "torch_rng": torch.get_rng_state(),
+            **({"cuda_rng": torch.cuda.get_rng_state()} if self.device.type == "cuda" else {}),
             "np_rng": self.rng.bit_generator.state,
             "env": envs.snapshot(self.env),
             "obs": torch.as_tensor(self.obs),
@@ -296,6 +277,8 @@ class Trainer:
         self.agent.load_training_state(state["agent"])
         self.buffer.load_state_dict(state["buffer"])
         torch.set_rng_state(state["torch_rng"])
+        if self.device.type == "cuda" and "cuda_rng" in state:
+            torch.cuda.set_rng_state(state["cuda_rng"])
         self.rng.bit_generator.state = state["np_rng"]
         self.step, self.episodes, self.updates = int(state["step"]), int(state["episodes"]), int(state["updates"])
         self.wall_time = float(state["wall_time"])
@@ -327,6 +310,7 @@ def train(
     eval_episodes: int | None = None,
     checkpoint_every: int | None = None,
     overrides: dict[str, Any] | list[str] | None = None,
+    device: str | None = None,
     progress: bool = True,
     log: Callable[[str], None] = print,
     on_eval: Callable[[dict], None] | None = None,
@@ -351,16 +335,22 @@ def train(
     }
     if steps is not None:
         extra["total_steps"] = steps
-    if isinstance(overrides, list):
-        spec = apply_overrides(spec, overrides)
-        overrides = None
-    spec = apply_overrides(spec, {**(overrides or {}), **extra})
+    if device is not None:
+        extra["device"] = device
+    try:
+        if isinstance(overrides, list):
+            spec = apply_overrides(spec, overrides)
+            overrides = None
+        spec = apply_overrides(spec, {**(overrides or {}), **extra})
+    except OverrideError as exc:
+        raise TrainingError(str(exc)) from None
     run_dir = Path(run_dir) if run_dir is not None else _default_run_dir(spec, seed)
     if (run_dir / CONFIG).exists():
         raise TrainingError(
             f"{run_dir} already holds a run; continue it with --resume {run_dir} or pick another --run-dir"
         )
-    trainer = Trainer(spec, run_dir, seed, spec.train.total_steps, threads, progress, spec_text)
+    runtime = _resolve_runtime(spec.train, spec.train.total_steps, 0, threads, log)
+    trainer = Trainer(spec, run_dir, seed, spec.train.total_steps, threads, progress, spec_text, runtime)
     trainer.on_eval = on_eval
     write_json(
         run_dir / CONFIG,
@@ -371,6 +361,8 @@ def train(
             "total_steps": spec.train.total_steps,
             "threads": threads or torch.get_num_threads(),
             "obs_dim": trainer.agent.actor.obs_dim,
+            "runtime": runtime.as_dict(),  # what actually ran: device, compile, precision, CPU, threads
+            "runtime_history": [{"from_step": 0, **runtime.as_dict()}],
         },
     )
     write_json(run_dir / "versions.json", package_versions())
@@ -378,10 +370,34 @@ def train(
     return trainer.run(log)
 
 
+def planned_updates(cfg, total_steps: int, from_step: int = 0) -> int:
+    """Gradient updates a run does from `from_step` to `total_steps` (updates start once
+    `learning_starts` transitions, and a batch, are in the buffer)."""
+    first = max(cfg.learning_starts, cfg.batch_size, from_step + 1)
+    return max(0, total_steps - first + 1) * cfg.utd_ratio
+
+
+def _resolve_runtime(cfg, total_steps: int, from_step: int, threads: int | None, log) -> runtimes.Runtime:
+    """The run's Runtime, with one line for each choice `auto` made and a warning for emulated bf16."""
+    if threads:
+        torch.set_num_threads(threads)
+    try:
+        runtime = runtimes.for_config(cfg, planned_updates(cfg, total_steps, from_step))
+    except runtimes.DeviceError as exc:
+        raise TrainingError(str(exc)) from None
+    where = runtime.gpu or f"{runtime.cpu_model} ({runtime.cpu_capability}, {runtime.threads} threads)"
+    log(f"update: {'compiled' if runtime.compile else 'eager'}, {runtime.precision}, on {runtime.device}: {where}")
+    for name, reason in (("compile", runtime.compile_reason), ("precision", runtime.precision_reason)):
+        if reason != "set in the spec":
+            log(f"  train.{name}={reason}")
+    return runtime
+
+
 def resume(
     run_dir: str | Path,
     *,
     steps: int | None = None,
+    device: str | None = None,
     progress: bool = True,
     log: Callable[[str], None] = print,
     on_eval: Callable[[dict], None] | None = None,
@@ -411,7 +427,14 @@ def resume(
         config["total_steps"] = steps
         config["spec"] = spec.model_dump(mode="json")
         write_json(run_dir / CONFIG, config)
-    trainer = Trainer(spec, run_dir, int(config["seed"]), total, config.get("threads"), progress)
+    if device is not None:
+        spec = apply_overrides(spec, {"device": device})
+    threads = config.get("threads")
+    runtime = _resolve_runtime(spec.train, total, int(state["step"]), threads, log)
+    config["runtime"] = runtime.as_dict()
+    config.setdefault("runtime_history", []).append({"from_step": int(state["step"]), **runtime.as_dict()})
+    write_json(run_dir / CONFIG, config)
+    trainer = Trainer(spec, run_dir, int(config["seed"]), total, threads, progress, runtime=runtime)
     trainer.on_eval = on_eval
     trainer.load_checkpoint(state)
     log(f"resuming {spec.name} at step {trainer.step} of {total} -> {run_dir}")

@@ -1,0 +1,48 @@
+"""`--set train.KEY=VALUE` overrides: a spec with some train fields replaced, checked like the spec."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import yaml
+from pydantic import ValidationError
+
+from bsn.spec.models import Spec, TrainConfig
+
+
+class OverrideError(ValueError):
+    """An override names an unknown field, is not KEY=VALUE, or gives an invalid value."""
+
+
+def parse_overrides(items: list[str]) -> dict[str, Any]:
+    """'train.KEY=VALUE' strings -> {KEY: value}; values are read as YAML (1e-3, true, [64, 64])."""
+    parsed = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key.startswith("train.") or len(key) <= 6:
+            raise OverrideError(f"--set {item!r}: expected train.KEY=VALUE")
+        try:
+            parsed[key[6:]] = yaml.safe_load(value) if value else value
+        except yaml.YAMLError:
+            raise OverrideError(f"--set {item!r}: the value is not valid YAML") from None
+    return parsed
+
+
+def apply_overrides(spec: Spec, overrides: dict[str, Any] | list[str] | None) -> Spec:
+    """A copy of `spec` with train fields replaced; list items are 'train.KEY=VALUE' strings.
+    Fields the spec set itself and fields overridden win over the preset's defaults, as in a file."""
+    if not overrides:
+        return spec
+    if isinstance(overrides, list):
+        overrides = parse_overrides(overrides)
+    unknown = sorted(set(overrides) - set(TrainConfig.model_fields))
+    if unknown:
+        raise OverrideError(
+            f"unknown train field(s) {', '.join(unknown)}; fields: {', '.join(TrainConfig.model_fields)}"
+        )
+    try:
+        train = TrainConfig.model_validate({**spec.train.model_dump(exclude_unset=True), **overrides})
+    except ValidationError as exc:
+        msgs = "; ".join(f"train.{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors(include_url=False))
+        raise OverrideError(msgs) from None
+    return spec.with_train(train)
