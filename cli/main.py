@@ -25,7 +25,9 @@ err = Console(stderr=True, highlight=False)
 
 
 def _fail(message: str) -> typer.Exit:
-    err.print(f"[red]error:[/red] {message}", markup=True, soft_wrap=True)
+    from rich.markup import escape
+
+    err.print(f"[red]error:[/red] {escape(message)}", markup=True, soft_wrap=True)  # messages hold [brackets]
     return typer.Exit(1)
 
 
@@ -37,12 +39,14 @@ def _print_problems(exc: SpecError) -> None:
 @contextmanager
 def _user_errors(*known: type[Exception]):
     """A SpecError prints its FILE:LINE:COL problems, a `known` error its message; both exit 1."""
+    from bsn.extras import MissingExtra
+
     try:
         yield
     except SpecError as exc:
         _print_problems(exc)
         raise typer.Exit(1) from None
-    except known as exc:
+    except (MissingExtra, *known) as exc:
         raise _fail(str(exc)) from None
 
 
@@ -226,15 +230,13 @@ def codegen(
     """Write a standalone PyTorch actor for a spec (imports torch only; loads bsn checkpoints)."""
     from bsn.errors import RobotModelError
     from bsn.runs.codegen import generate
-    from bsn.training.envs import EnvError, make_training_env
+    from bsn.training.envs import EnvError, observation_size
 
     try:
         loaded = bsn.load_spec(spec)
         graph = bsn.resolve(loaded)
         if obs_dim is None:
-            env = make_training_env(loaded)
-            obs_dim = int(env.observation_space.shape[0])
-            env.close()
+            obs_dim = observation_size(loaded)
         output.write_text(generate(loaded, graph, obs_dim))
     except SpecError as exc:
         _print_problems(exc)
@@ -271,6 +273,7 @@ def evaluate_run(
     """Mean, std and every return of a run's deterministic policy over seeded episodes."""
     import numpy as np
 
+    from bsn.extras import MissingExtra
     from bsn.runs.inference import RunError, evaluate_run
     from bsn.runs.video import RenderError
     from bsn.training.envs import EnvError
@@ -281,7 +284,7 @@ def evaluate_run(
         result = evaluate_run(run_dir, episodes, seed, device, video, color_tactics)
     except RenderError as exc:
         raise _fail(f"no video: {exc}") from None
-    except (RunError, EnvError, DeviceError, OSError) as exc:
+    except (RunError, EnvError, DeviceError, MissingExtra, OSError) as exc:
         raise _fail(str(exc)) from None
     returns = result.returns
     out.print(
@@ -358,11 +361,10 @@ def runs(
     """List the runs in a workspace's results store."""
     from rich.table import Table
 
-    from bsn.study.results import ResultsDB
+    from bsn.study.results import ResultsDB, ResultsError
 
-    if not (workspace / "results.db").is_file():
-        raise _fail(f"{workspace}: no results.db here (run bsn compare first)")
-    db = ResultsDB(workspace / "results.db")
+    with _user_errors(ResultsError):
+        db = ResultsDB.open_existing(workspace)
     table = Table("env", "algo", "seed", "steps", "status", "evals", "last step", "last return", "wall (min)")
     for run in db.runs(env=env, algo=algo, status=status):
         evals = db.evals(run["id"])
@@ -392,11 +394,10 @@ def plot(
     table of returns, per env."""
     from bsn.study.report import load_curves, plot_seeds, table
     from bsn.study.report import plot as plot_curves
-    from bsn.study.results import ResultsDB
+    from bsn.study.results import ResultsDB, ResultsError
 
-    if not (workspace / "results.db").is_file():
-        raise _fail(f"{workspace}: no results.db here (run bsn compare first)")
-    db = ResultsDB(workspace / "results.db")
+    with _user_errors(ResultsError):
+        db = ResultsDB.open_existing(workspace)
     envs = env or sorted({r["env"] for r in db.runs()})
     target = out_dir or workspace / "plots"
     for name in envs:

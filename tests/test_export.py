@@ -121,3 +121,22 @@ def test_draw_render_still(tmp_path):
         pytest.skip(result.stderr)
     assert result.returncode == 0, result.stderr
     assert out.read_bytes()[:4] == b"\x89PNG" and out.stat().st_size > 20_000
+
+
+@pytest.mark.parametrize(
+    ("args", "missing", "extra"),
+    [
+        (["export", "RUN", "--format", "onnx", "-o", "OUT/p.onnx"], "onnx", "export"),
+        (["eval", "RUN", "--episodes", "1", "--video", "OUT/e.mp4"], "imageio", "video"),
+    ],
+)
+def test_a_missing_extra_is_one_line_naming_it(run_dir, tmp_path, monkeypatch, args, missing, extra):
+    import importlib.util
+
+    real = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name, *a: None if name == missing else real(name, *a))
+    args = [a.replace("RUN", str(run_dir)).replace("OUT", str(tmp_path)) for a in args]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 1
+    assert f"pip install 'bsn[{extra}]'" in result.stderr and len(result.stderr.strip().splitlines()) == 1
+    assert result.exception is None or isinstance(result.exception, SystemExit)

@@ -45,6 +45,11 @@ def checkpoints(folder: Path) -> list[Path]:
     return sorted(Path(folder).glob(PATTERN))
 
 
+def step_of(path: Path) -> int:
+    """The environment step a checkpoint file was written at (from its name)."""
+    return int(Path(path).stem.split("_")[1])
+
+
 def path_for(folder: Path, step: int) -> Path:
     return Path(folder) / f"ckpt_{step:010d}.pt"
 

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import torch
 
+from bsn.extras import require
 from bsn.runs.inference import LoadedPolicy
 
 FORMATS = ("onnx", "torchscript")
@@ -15,6 +16,8 @@ def export_policy(policy: LoadedPolicy, fmt: str, out: Path) -> Path:
     """Write `policy`'s deterministic action map; the batch dimension stays dynamic."""
     if fmt not in FORMATS:
         raise ValueError(f"unknown format {fmt!r}; use one of {', '.join(FORMATS)}")
+    if fmt == "onnx":
+        require("onnx", "onnxscript", purpose="ONNX export")
     module = policy.deterministic
     example = torch.zeros(2, policy.actor.obs_dim)
     out = Path(out)

@@ -11,30 +11,8 @@ from bsn.runs import checkpoint
 from bsn.policy.actor import DeterministicPolicy, FactorizedActor, build_actor
 from bsn.graph.strategy import StrategyGraph
 from bsn.graph.resolve import resolve
-from bsn.runs.run_dir import CONFIG, read_json
+from bsn.runs.run_dir import RunDir, RunError
 from bsn.spec.models import Spec
-
-
-class RunError(Exception):
-    pass
-
-
-def spec_of_run(run_dir: Path) -> tuple[Spec, dict]:
-    """The spec a run was trained with (all train values resolved), and its config.json."""
-    run_dir = Path(run_dir)
-    if not (run_dir / CONFIG).is_file():
-        raise RunError(f"{run_dir}: not a run directory (no {CONFIG})")
-    config = read_json(run_dir / CONFIG)
-    spec = Spec.model_validate(config["spec"])
-    spec._path = Path(config["spec_dir"]) / "spec.yaml"  # relative robot paths resolve as they did
-    return spec, config
-
-
-def newest_checkpoint(run_dir: Path) -> Path:
-    found = checkpoint.checkpoints(Path(run_dir) / "checkpoints")
-    if not found:
-        raise RunError(f"{run_dir}: no checkpoint")
-    return found[-1]
 
 
 def actor_weights(state: dict) -> dict[str, torch.Tensor]:
@@ -58,8 +36,9 @@ class LoadedPolicy:
 
 def load_policy(run_dir: Path, checkpoint_path: Path | None = None) -> LoadedPolicy:
     """The actor of a run's newest (or a given) checkpoint, ready for inference."""
-    spec, config = spec_of_run(run_dir)
-    path = checkpoint_path or newest_checkpoint(run_dir)
+    run = RunDir(run_dir)
+    spec, config = run.spec()
+    path = checkpoint_path or run.newest_checkpoint()
     try:
         state = checkpoint.load(path)
     except checkpoint.CheckpointError as exc:

@@ -2,7 +2,8 @@
 
 RUN/
   spec.yaml          the spec as written (when it came from a file)
-  config.json        resolved spec (all train values), seed, steps, threads
+  config.json        resolved spec (all train values), seed, steps, threads, and the runtime that ran
+                     (device, compiled or eager, precision, CPU model and capability)
   versions.json      python, torch, gymnasium, mujoco, bsn versions
   metrics.csv        training metrics every `log_every` steps (names: docs in README)
   evaluations.csv    step, mean and std of the deterministic evaluation, every return
@@ -18,10 +19,87 @@ import json
 import platform
 from importlib import metadata
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from bsn.spec.models import Spec
 
 CONFIG = "config.json"
 METRICS = "metrics.csv"
 EVALUATIONS = "evaluations.csv"
+
+
+class RunError(Exception):
+    """A folder is not a (complete) run directory."""
+
+
+class RunDir:
+    """One run directory: where each of its files lives, and how the run is read back."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path)
+
+    def __fspath__(self) -> str:
+        return str(self.path)
+
+    def __repr__(self) -> str:
+        return f"RunDir({str(self.path)!r})"
+
+    spec_yaml = property(lambda self: self.path / "spec.yaml")
+    config_file = property(lambda self: self.path / CONFIG)
+    versions_file = property(lambda self: self.path / "versions.json")
+    metrics_file = property(lambda self: self.path / METRICS)
+    evaluations_file = property(lambda self: self.path / EVALUATIONS)
+    checkpoint_dir = property(lambda self: self.path / "checkpoints")
+    tensorboard_dir = property(lambda self: self.path / "tb")
+    curve_file = property(lambda self: self.path / "curve.png")
+
+    def exists(self) -> bool:
+        """Does it hold a run (a config.json)?"""
+        return self.config_file.is_file()
+
+    def config(self) -> dict:
+        if not self.exists():
+            raise RunError(f"{self.path}: not a run directory (no {CONFIG})")
+        return read_json(self.config_file)
+
+    def write_config(self, config: dict) -> None:
+        write_json(self.config_file, config)
+
+    def spec(self) -> tuple[Spec, dict]:
+        """The spec the run was trained with (all train values resolved), and its config.json."""
+        from bsn.spec.models import Spec
+
+        config = self.config()
+        spec = Spec.model_validate(config["spec"])
+        spec._path = Path(config["spec_dir"]) / "spec.yaml"  # relative robot paths resolve as they did
+        return spec, config
+
+    def checkpoints(self) -> list[Path]:
+        """Checkpoint files, oldest first."""
+        from bsn.runs import checkpoint
+
+        return checkpoint.checkpoints(self.checkpoint_dir)
+
+    def newest_checkpoint(self) -> Path:
+        found = self.checkpoints()
+        if not found:
+            raise RunError(f"{self.path}: no checkpoint")
+        return found[-1]
+
+    def evaluations(self) -> list[dict]:
+        """evaluations.csv as records {"step", "mean", "std", "returns"}."""
+        if not self.evaluations_file.is_file():
+            return []
+        return [
+            {
+                "step": int(float(r["step"])),
+                "mean": float(r["mean_return"]),
+                "std": float(r["std_return"]),
+                "returns": [float(x) for x in r["returns"].split()],
+            }
+            for r in read_csv(self.evaluations_file)
+        ]
 
 
 def package_versions() -> dict[str, str]:

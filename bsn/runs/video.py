@@ -66,6 +66,9 @@ def record_episode(
     fps: int | None = None,
 ) -> float:
     """Run one episode, writing every frame to `out` (mp4 or gif). Returns the episode's return."""
+    from bsn.extras import require
+
+    require("imageio", *(["imageio_ffmpeg"] if Path(out).suffix.lower() != ".gif" else []), purpose=f"writing {out}")
     import mujoco
 
     model, data = getattr(env.unwrapped, "model", None), getattr(env.unwrapped, "data", None)
@@ -98,10 +101,7 @@ def record_episode(
         done = terminated or truncated
     renderer.close()
     fps = fps or int(round(1.0 / env.unwrapped.dt))
-    try:
-        _write_video(out, frames, fps)
-    except ImportError as exc:
-        raise RenderError(f"writing {out} needs imageio and imageio-ffmpeg ({exc})") from None
+    _write_video(out, frames, fps)
     return total
 
 

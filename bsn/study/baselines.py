@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from bsn.runs.run_dir import EVALUATIONS, CsvLog
-from bsn.training.evaluation import evaluate
+from bsn.training.evaluation import evaluate, evaluation_record, evaluation_row
 
 # rl-baselines3-zoo hyperparams/*.yml, MuJoCo entries (Hopper/Walker2d/Humanoid share them;
 # PPO's are its tuned Hopper values). Anything not listed is the SB3 default.
@@ -55,6 +55,9 @@ CHECKPOINT_EVERY = 20_000
 
 
 def _sb3_class(algo: str):
+    from bsn.extras import require
+
+    require("stable_baselines3", purpose=f"the sb3-{algo} baseline")
     import stable_baselines3 as sb3
 
     return {"sac": sb3.SAC, "td3": sb3.TD3, "ddpg": sb3.DDPG, "ppo": sb3.PPO}[algo]
@@ -163,16 +166,9 @@ def train_sb3(
 
     def run_eval(step: int) -> None:
         returns = evaluate(policy, eval_env, eval_episodes, eval_seed)
-        record = {"step": step, "mean": float(np.mean(returns)), "std": float(np.std(returns)), "returns": returns}
+        record = evaluation_record(step, returns)
         records.append(record)
-        log.write(
-            {
-                "step": step,
-                "mean_return": record["mean"],
-                "std_return": record["std"],
-                "returns": " ".join(f"{r:.3f}" for r in returns),
-            }
-        )
+        log.write(evaluation_row(record))
         if on_eval is not None:
             on_eval(record)
 

@@ -17,7 +17,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from bsn.runs.run_dir import package_versions
+from bsn.runs import checkpoint
+from bsn.runs.run_dir import RunDir, package_versions
 from bsn.study.baselines import CHECKPOINT_EVERY
 from bsn.study.results import ResultsDB
 from bsn.training.evaluation import EVAL_SEED_OFFSET
@@ -157,9 +158,10 @@ def run_job(job: dict) -> dict:
 
             overrides = {"eval_every": job["eval_every"], "eval_episodes": job["eval_episodes"]}
             overrides |= job.get("train_overrides", {})
-            checkpoints = sorted((run_dir / "checkpoints").glob("ckpt_*.pt"))
-            if (run_dir / "config.json").exists() and checkpoints:
-                step = int(checkpoints[-1].stem.split("_")[1])
+            files = RunDir(run_dir)
+            checkpoints = files.checkpoints()
+            if files.exists() and checkpoints:
+                step = checkpoint.step_of(checkpoints[-1])
                 db.clear_evals_after(run_id, step)
                 result = resume(run_dir, progress=False, log=lambda *_: None, on_eval=record)
             else:
@@ -248,6 +250,10 @@ def compare(
     """Run every (algorithm, seed) job; returns their outcomes. Every `progress_every` seconds
     (0: never) a line says how far the runs under way have got."""
     workspace = Path(workspace)
+    if any(algo.sb3 for algo in algos):  # say it once, not once per failed job
+        from bsn.extras import require
+
+        require("stable_baselines3", purpose="the sb3-* baselines")
     ResultsDB(workspace / "results.db")  # create it before workers race to
     cores = os.cpu_count() or 1
     threads = max(1, cores // max(1, workers))
@@ -269,6 +275,9 @@ def compare(
 def _run_jobs(jobs: list[dict], workers: int, use_ray: bool, ray_address: str | None, threads: int, log) -> list[dict]:
     outcomes = []
     if use_ray:
+        from bsn.extras import require
+
+        require("ray", purpose="--ray")
         import ray
 
         ray.init(address=ray_address, ignore_reinit_error=True, log_to_driver=False)

@@ -42,7 +42,19 @@ CREATE TABLE IF NOT EXISTS evals (
 """
 
 
+class ResultsError(Exception):
+    """There is no results store where one was expected."""
+
+
 class ResultsDB:
+    @classmethod
+    def open_existing(cls, workspace: str | Path) -> ResultsDB:
+        """The store of a workspace that `bsn compare` has written to."""
+        path = Path(workspace) / "results.db"
+        if not path.is_file():
+            raise ResultsError(f"{workspace}: no results.db here (run bsn compare first)")
+        return cls(path)
+
     def __init__(self, path: str | Path):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)

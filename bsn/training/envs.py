@@ -29,6 +29,15 @@ def make_training_env(spec: Spec) -> gym.Env:
     return env
 
 
+def observation_size(spec: Spec) -> int:
+    """The length of the spec's env's observation vector (the env is made and closed)."""
+    env = make_training_env(spec)
+    try:
+        return int(env.observation_space.shape[0])
+    finally:
+        env.close()
+
+
 def _time_limit(env: gym.Env):
     while True:
         if isinstance(env, gym.wrappers.TimeLimit):

@@ -24,3 +24,18 @@ def evaluate(policy: Callable[[np.ndarray], np.ndarray], env, episodes: int, see
             done = terminated or truncated
         returns.append(total)
     return returns
+
+
+def evaluation_record(step: int, returns: list[float]) -> dict:
+    """One evaluation as every caller keeps it: {"step", "mean", "std", "returns"}."""
+    return {"step": step, "mean": float(np.mean(returns)), "std": float(np.std(returns)), "returns": list(returns)}
+
+
+def evaluation_row(record: dict) -> dict:
+    """The record as a row of evaluations.csv (the same file for bsn and SB3 runs)."""
+    return {
+        "step": record["step"],
+        "mean_return": record["mean"],
+        "std_return": record["std"],
+        "returns": " ".join(f"{r:.3f}" for r in record["returns"]),
+    }

@@ -21,15 +21,15 @@ import torch
 
 from bsn.graph.resolve import resolve
 from bsn.runs import checkpoint
-from bsn.runs.inference import RunError, spec_of_run
-from bsn.runs.run_dir import CONFIG, EVALUATIONS, METRICS, CsvLog, package_versions, write_json
+from bsn.runs.run_dir import CsvLog, RunDir, RunError, package_versions, write_json
 from bsn.spec.models import Spec, load_spec
 from bsn.spec.overrides import OverrideError, apply_overrides
 from bsn.training import envs
 from bsn.training import runtime as runtimes
 from bsn.training.agent import BSACAgent
 from bsn.training.buffer import ReplayBuffer
-from bsn.training.evaluation import EVAL_SEED_OFFSET, evaluate
+from bsn.training.evaluation import EVAL_SEED_OFFSET, evaluate, evaluation_record, evaluation_row
+from bsn.training.progress import Progress
 
 
 class TrainingError(Exception):
@@ -87,11 +87,12 @@ class Trainer:
         self.recent_returns: list[float] = []
         self.evaluations: list[dict] = []
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        self.ckpt_dir = self.run_dir / "checkpoints"
+        self.files = RunDir(self.run_dir)
+        self.ckpt_dir = self.files.checkpoint_dir
         if spec_text is not None:
             (self.run_dir / "spec.yaml").write_text(spec_text)
-        self.metrics = CsvLog(self.run_dir / METRICS)
-        self.eval_log = CsvLog(self.run_dir / EVALUATIONS)
+        self.metrics = CsvLog(self.files.metrics_file)
+        self.eval_log = CsvLog(self.files.evaluations_file)
         self._tb = None
         self.on_eval: Callable[[dict], None] | None = None  # e.g. bsn compare's results store
 
@@ -99,7 +100,7 @@ class Trainer:
     def run(self, log: Callable[[str], None] = print) -> TrainResult:
         status = "finished"
         started = time.perf_counter() - self.wall_time
-        bar = _Progress(self.total_steps, self.step, enabled=self.progress)
+        bar = Progress(self.total_steps, self.step, enabled=self.progress)
         compile_pending = self.runtime.compile  # say why the first update stalls
         try:
             with bar:
@@ -219,18 +220,11 @@ class Trainer:
             return actor.to_env(actor.act(o, deterministic=True))[0].cpu().numpy()
 
         returns = evaluate(policy, self.eval_env, self.cfg.eval_episodes, self.seed + EVAL_SEED_OFFSET)
-        record = {"step": self.step, "mean": float(np.mean(returns)), "std": float(np.std(returns)), "returns": returns}
+        record = evaluation_record(self.step, returns)
         self.evaluations.append(record)
         if self.on_eval is not None:
             self.on_eval(record)
-        self.eval_log.write(
-            {
-                "step": self.step,
-                "mean_return": record["mean"],
-                "std_return": record["std"],
-                "returns": " ".join(f"{r:.3f}" for r in returns),
-            }
-        )
+        self.eval_log.write(evaluation_row(record))
         self._writer().add_scalar("eval/mean_return", record["mean"], self.step)
 
     def _writer(self):
@@ -248,7 +242,7 @@ class Trainer:
         if self.evaluations:
             from bsn.runs.plots import plot_learning_curve
 
-            plot_learning_curve(self.run_dir / EVALUATIONS, self.run_dir / "curve.png", title=self.spec.name)
+            plot_learning_curve(self.files.evaluations_file, self.files.curve_file, title=self.spec.name)
 
     # -- checkpoints ---------------------------------------------------------------
     def save_checkpoint(self) -> Path:
@@ -345,15 +339,14 @@ def train(
     except OverrideError as exc:
         raise TrainingError(str(exc)) from None
     run_dir = Path(run_dir) if run_dir is not None else _default_run_dir(spec, seed)
-    if (run_dir / CONFIG).exists():
+    if RunDir(run_dir).exists():
         raise TrainingError(
             f"{run_dir} already holds a run; continue it with --resume {run_dir} or pick another --run-dir"
         )
     runtime = _resolve_runtime(spec.train, spec.train.total_steps, 0, threads, log)
     trainer = Trainer(spec, run_dir, seed, spec.train.total_steps, threads, progress, spec_text, runtime)
     trainer.on_eval = on_eval
-    write_json(
-        run_dir / CONFIG,
+    trainer.files.write_config(
         {
             "spec": spec.model_dump(mode="json"),
             "spec_dir": str(spec.base_dir),
@@ -365,7 +358,7 @@ def train(
             "runtime_history": [{"from_step": 0, **runtime.as_dict()}],
         },
     )
-    write_json(run_dir / "versions.json", package_versions())
+    write_json(trainer.files.versions_file, package_versions())
     log(f"training {spec.name} (seed {seed}) for {spec.train.total_steps} steps -> {run_dir}")
     return trainer.run(log)
 
@@ -405,10 +398,10 @@ def resume(
     """Continue a run from its newest checkpoint, exactly where it stopped."""
     run_dir = Path(run_dir)
     try:
-        spec, config = spec_of_run(run_dir)
+        spec, config = RunDir(run_dir).spec()
     except RunError as exc:
         raise TrainingError(str(exc)) from None
-    found = checkpoint.checkpoints(run_dir / "checkpoints")
+    found = RunDir(run_dir).checkpoints()
     if not found:
         raise TrainingError(f"{run_dir}: no checkpoint to resume from")
     try:
@@ -426,56 +419,16 @@ def resume(
         spec = apply_overrides(spec, {"total_steps": steps})
         config["total_steps"] = steps
         config["spec"] = spec.model_dump(mode="json")
-        write_json(run_dir / CONFIG, config)
+        RunDir(run_dir).write_config(config)
     if device is not None:
         spec = apply_overrides(spec, {"device": device})
     threads = config.get("threads")
     runtime = _resolve_runtime(spec.train, total, int(state["step"]), threads, log)
     config["runtime"] = runtime.as_dict()
     config.setdefault("runtime_history", []).append({"from_step": int(state["step"]), **runtime.as_dict()})
-    write_json(run_dir / CONFIG, config)
+    RunDir(run_dir).write_config(config)
     trainer = Trainer(spec, run_dir, int(config["seed"]), total, threads, progress, runtime=runtime)
     trainer.on_eval = on_eval
     trainer.load_checkpoint(state)
     log(f"resuming {spec.name} at step {trainer.step} of {total} -> {run_dir}")
     return trainer.run(log)
-
-
-class _Progress:
-    """A rich progress bar with steps/s, the last evaluation return and the ETA."""
-
-    def __init__(self, total: int, start: int, enabled: bool):
-        self.enabled = enabled
-        if not enabled:
-            return
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
-
-        self.bar = Progress(
-            TextColumn("[bold]train"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("{task.fields[rate]} steps/s"),
-            TextColumn("eval {task.fields[ret]}"),
-            TextColumn("ETA"),
-            TimeRemainingColumn(),
-            refresh_per_second=2,
-        )
-        self.task = self.bar.add_task("train", total=total, completed=start, rate="-", ret="-")
-        self.start, self.t0 = start, time.perf_counter()
-
-    def __enter__(self):
-        if self.enabled:
-            self.bar.__enter__()
-        return self
-
-    def __exit__(self, *exc):
-        if self.enabled:
-            self.bar.__exit__(*exc)
-
-    def update(self, step: int, last_return: float | None) -> None:
-        if not self.enabled or step % 100:
-            return
-        rate = (step - self.start) / max(time.perf_counter() - self.t0, 1e-9)
-        self.bar.update(
-            self.task, completed=step, rate=f"{rate:.0f}", ret="-" if last_return is None else f"{last_return:.0f}"
-        )
