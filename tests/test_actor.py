@@ -46,6 +46,8 @@ def node_reference(actor: FactorizedActor, name: str):
             h = block.act(h) @ w[g] + b[g]
         mean = h[:, : node.action_dim]
         raw = h[:, group.out_max : group.out_max + node.action_dim]
+        if actor.std == "clamped":  # the authors' head: std = clamp(raw, 1e-6, 1)
+            return mean, torch.log(torch.clamp(raw, min=1e-6, max=1.0))
         log_std = actor.log_std_min + 0.5 * (actor.log_std_max - actor.log_std_min) * (torch.tanh(raw) + 1)
         return mean, log_std
 
@@ -75,10 +77,10 @@ def loop_forward(actor: FactorizedActor, obs, pre_tanh=None):
     return actions, node_lp
 
 
-@pytest.fixture(params=["separate", "shared"])
+@pytest.fixture(params=[("separate", "log_std"), ("shared", "log_std"), ("separate", "clamped")])
 def walker_actor(request):
     spec = bsn.load_spec(SPECS / "walker2d_5p.yaml")
-    spec.policy.trunk = request.param
+    spec.policy.trunk, spec.policy.std = request.param
     torch.manual_seed(0)
     return build_actor(bsn.resolve(spec), 17, spec.policy)
 
@@ -115,8 +117,10 @@ def test_joint_log_prob_is_the_sum_of_node_log_probs_and_matches_a_hand_computat
     with torch.no_grad():
         pre = torch.atanh(out.action.clamp(-1 + 1e-6, 1 - 1e-6)).double().float()
         _, ref = loop_forward(walker_actor, obs, pre_tanh=pre)
+    # A clamped std of 1e-6 magnifies the float error of atanh(tanh(pre)) in (pre - mean) / std: relative tolerance.
+    rtol = 1e-3 if walker_actor.std == "clamped" else 0.0
     for row, name in enumerate(walker_actor.graph.order):
-        assert torch.allclose(out.node_log_prob[row], ref[name], atol=2e-3), name
+        assert torch.allclose(out.node_log_prob[row], ref[name], atol=2e-3, rtol=rtol), name
 
 
 def test_gradients_reach_a_parent_through_its_child():

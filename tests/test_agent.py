@@ -139,6 +139,13 @@ def test_bfloat16_matmuls_track_float32_and_keep_float32_weights(trunk):
 
 
 COMPILE_CASES = {
+    # the authors' order (actor step first, every target taken before either step) with a V network
+    "hopper_3p-actor-first": (
+        "hopper_3p",
+        "separate",
+        {"value_network": True, "alpha": 1.0, "entropy": "mean", "update_order": "actor_first"},
+        1e-5,
+    ),
     # a branching BSN: two levels of several tactics each (batched levels, parent conditioning)
     "walker2d_5p": ("walker2d_5p", "separate", {}, 1e-5),
     # the paper preset (V network, fixed temperature, mean aggregation) with the shared encoder
@@ -294,3 +301,23 @@ def test_update_metrics_are_exactly_the_named_columns(preset):
     assert set(metrics) == set(agent.metric_names())
     assert ("losses/value" in metrics) == (preset == "paper")
     assert all(f"tactic/{t}/entropy" in metrics for t in agent.actor.graph.order)
+
+
+def test_actor_first_trains_the_actor_against_the_critics_before_their_step():
+    """update_order: actor_first (the authors' code) equals critics_first with critics that do not move."""
+    paper = {"value_network": True, "alpha": 1.0, "entropy": "mean"}
+    first = make_agent("hopper_3p", update_order="actor_first", **paper)
+    frozen = make_agent("hopper_3p", update_order="critics_first", critic_lr=1e-30, **paper)
+    moving = make_agent("hopper_3p", update_order="critics_first", **paper)
+    batch = batches(1)[0]
+    for agent in (first, frozen, moving):
+        torch.manual_seed(7)
+        agent.update(batch)
+    for (name, p), q, r in zip(
+        first.actor.named_parameters(), frozen.actor.parameters(), moving.actor.parameters(), strict=True
+    ):
+        assert torch.allclose(p, q, atol=1e-7), name
+    assert not all(torch.equal(p, r) for p, r in zip(first.actor.parameters(), moving.actor.parameters(), strict=True))
+    # and the critics still take their step, from the same targets
+    for p, r in zip(first.critic.parameters(), moving.critic.parameters(), strict=True):
+        assert torch.allclose(p, r, atol=1e-7)

@@ -9,8 +9,20 @@ def test_paper_preset_fills_only_unset_fields():
     assert paper.value_network and paper.entropy == "mean" and paper.alpha == 1.0
     assert paper.reward_scale == 5.0  # the spec's own value wins over the preset
     assert paper.random_steps == 0 and not paper.bootstrap_on_truncation
+    assert paper.update_order == "actor_first"
     sac = TrainConfig()
     assert sac.alpha == "auto" and sac.entropy == "sum" and not sac.value_network
+    assert sac.update_order == "critics_first"
+
+
+def test_paper_preset_brings_the_authors_std_head_unless_the_spec_sets_one(write_spec):
+    base = "name: h\nrobot: {env: Hopper-v5}\ntactics:\n  - {name: a, actuators: ['0..2']}\n"
+    assert load_spec(write_spec(base + "train: {preset: paper}\n")).policy.std == "clamped"
+    assert load_spec(write_spec(base + "train: {preset: paper}\npolicy: {std: log_std}\n")).policy.std == "log_std"
+    assert load_spec(write_spec(base)).policy.std == "log_std"
+    from bsn.spec import apply_overrides
+
+    assert apply_overrides(load_spec(write_spec(base)), ["train.preset=paper"]).policy.std == "clamped"
 
 
 def test_train_block_errors_have_positions(write_spec):

@@ -86,6 +86,9 @@ class _Actions:
         return self.tensor[:, :action_dim]
 
 
+CLAMPED_STD_MIN = 1e-6  # policy.std: clamped (the authors' reparam_noise)
+
+
 def squashed_log_prob(pre_tanh: torch.Tensor, eps: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
     """Per-dimension log-density of tanh(pre_tanh), with pre_tanh = mean + std * eps ~ N(mean, std).
 
@@ -119,8 +122,12 @@ class FactorizedActor(nn.Module):
         activation: str = "relu",
         log_std_min: float = -5.0,
         log_std_max: float = 2.0,
+        std: str = "log_std",
     ):
         super().__init__()
+        if std not in ("log_std", "clamped"):
+            raise ValueError(f"unknown std parameterisation {std!r}")
+        self.std = std
         low, high = graph.action_low, graph.action_high
         if not (np.all(np.isfinite(low)) and np.all(np.isfinite(high)) and np.all(high > low)):
             raise ValueError("every actuator needs finite bounds with high > low to squash actions into them")
@@ -256,6 +263,8 @@ class FactorizedActor(nn.Module):
         member = actions.gather(group) if block.member_in else None  # [G, B, c_max]
         out = block(context, member, full_precision=full_precision, shared_product=shared_product)
         mean, raw = out.view(*out.shape[:-1], 2, group.out_max).unbind(-2)
+        if self.std == "clamped":  # the BSAC authors' head: std itself, linear, clamped to [1e-6, 1]
+            return mean, raw.clamp(CLAMPED_STD_MIN, 1.0).log()
         # log_std_min + (max - min) * (tanh(raw) + 1) / 2, written as two operations.
         half_width = 0.5 * (self.log_std_max - self.log_std_min)
         log_std = torch.add(self._log_std_centre, torch.tanh(raw), alpha=half_width)
@@ -346,6 +355,7 @@ def build_actor(graph: StrategyGraph, obs_dim: int, policy) -> FactorizedActor:
         activation=policy.activation,
         log_std_min=policy.log_std_min,
         log_std_max=policy.log_std_max,
+        std=policy.std,
     )
 
 

@@ -47,6 +47,7 @@ OBS_DIM = {obs_dim}
 ACTION_DIM = {action_dim}
 LOG_STD_MIN = {log_std_min!r}
 LOG_STD_MAX = {log_std_max!r}
+STD = {std!r}  # "log_std": a tanh-squashed log-std in [LOG_STD_MIN, LOG_STD_MAX]; "clamped": std in [1e-6, 1]
 
 
 class StackedMLP(nn.Module):
@@ -78,8 +79,10 @@ class StackedMLP(nn.Module):
 
 
 def _gaussian(out: torch.Tensor, out_max: int, dim: int) -> tuple[torch.Tensor, torch.Tensor]:
-    """Mean and clamped log-std of one tactic from its network's padded output."""
+    """Mean and log-std of one tactic from its network's padded output."""
     mean, raw = out[:, :dim], out[:, out_max : out_max + dim]
+    if STD == "clamped":
+        return mean, raw.clamp(1e-6, 1.0).log()
     return mean, LOG_STD_MIN + 0.5 * (LOG_STD_MAX - LOG_STD_MIN) * (torch.tanh(raw) + 1)
 
 
@@ -197,6 +200,7 @@ def generate(spec: Spec, graph: StrategyGraph, obs_dim: int) -> str:
         action_dim=graph.action_dim,
         log_std_min=spec.policy.log_std_min,
         log_std_max=spec.policy.log_std_max,
+        std=spec.policy.std,
         centre=[round(float(v), 9) for v in actor.centre],
         half_range=[round(float(v), 9) for v in actor.half_range],
         encoder_init=encoder_init,

@@ -87,6 +87,12 @@ class PolicySettings(_Strict):
     )
     log_std_min: float = Field(-5.0, description="Lower clamp of each Gaussian's log standard deviation.")
     log_std_max: float = Field(2.0, description="Upper clamp of each Gaussian's log standard deviation.")
+    std: Literal["log_std", "clamped"] = Field(
+        "log_std",
+        description="How each Gaussian's spread is read off its network: 'log_std', a tanh-squashed log standard "
+        "deviation in [log_std_min, log_std_max] (modern SAC); 'clamped', the standard deviation itself, a linear "
+        "output clamped to [1e-6, 1] (the BSAC authors' code; `train.preset: paper` sets it).",
+    )
 
 
 class Tactic(_Strict):
@@ -118,8 +124,13 @@ TRAIN_PRESETS: dict[str, dict[str, Any]] = {
         "random_steps": 0,
         "learning_starts": 256,
         "bootstrap_on_truncation": False,
+        "update_order": "actor_first",
     },
 }
+
+
+# Policy defaults a train preset brings (the authors' actor head for `paper`).
+PRESET_POLICY: dict[str, dict[str, Any]] = {"paper": {"std": "clamped"}}
 
 
 class TrainConfig(_Strict):
@@ -182,6 +193,12 @@ class TrainConfig(_Strict):
     bootstrap_on_truncation: bool = Field(
         True, description="Bootstrap from the next state when an episode is cut by a time limit."
     )
+    update_order: Literal["critics_first", "actor_first"] = Field(
+        "critics_first",
+        description="'critics_first': the critics' step, then the actor's against the updated critics (SAC). "
+        "'actor_first': the actor's step first, every target taken before either step (the authors' code: V, "
+        "then the actor, then Q).",
+    )
     eval_every: PositiveInt = Field(5_000, description="Environment steps between evaluations.")
     eval_episodes: PositiveInt = Field(10, description="Deterministic episodes per evaluation.")
     log_every: PositiveInt = Field(1_000, description="Environment steps between rows of metrics.csv.")
@@ -217,6 +234,17 @@ class Spec(_Strict):
     _source: SourceMap | None = PrivateAttr(None)
     _path: Path | None = PrivateAttr(None)
 
+    @model_validator(mode="before")
+    @classmethod
+    def _apply_policy_preset(cls, data: Any) -> Any:
+        """`train.preset` also chooses the policy defaults it names (PRESET_POLICY); set fields win."""
+        if isinstance(data, dict) and isinstance(data.get("train"), dict):
+            preset_policy = PRESET_POLICY.get(data["train"].get("preset", "sac"), {})
+            policy = data.get("policy", {})
+            if preset_policy and isinstance(policy, dict):
+                data = {**data, "policy": {**preset_policy, **policy}}
+        return data
+
     @property
     def source(self) -> SourceMap:
         """Positions of the spec's values (an empty map for specs built in Python)."""
@@ -233,7 +261,14 @@ class Spec(_Strict):
 
     def with_train(self, train: TrainConfig) -> Spec:
         """A copy with another train block, keeping where the spec came from (positions, folder)."""
-        new = self.model_copy(update={"train": train})
+        return self._copy_with(train=train)
+
+    def with_policy(self, policy: PolicySettings) -> Spec:
+        """A copy with another policy block, keeping where the spec came from."""
+        return self._copy_with(policy=policy)
+
+    def _copy_with(self, **fields) -> Spec:
+        new = self.model_copy(update=fields)
         new._source, new._path = self._source, self._path
         return new
 

@@ -7,7 +7,7 @@ from typing import Any
 import yaml
 from pydantic import ValidationError
 
-from bsn.spec.models import Spec, TrainConfig
+from bsn.spec.models import PRESET_POLICY, PolicySettings, Spec, TrainConfig
 
 
 class OverrideError(ValueError):
@@ -45,4 +45,9 @@ def apply_overrides(spec: Spec, overrides: dict[str, Any] | list[str] | None) ->
     except ValidationError as exc:
         msgs = "; ".join(f"train.{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors(include_url=False))
         raise OverrideError(msgs) from None
-    return spec.with_train(train)
+    spec = spec.with_train(train)
+    preset_policy = PRESET_POLICY.get(train.preset, {})
+    if "preset" in overrides and preset_policy:  # the preset's policy defaults, as in a file
+        policy = PolicySettings.model_validate({**preset_policy, **spec.policy.model_dump(exclude_unset=True)})
+        spec = spec.with_policy(policy)
+    return spec

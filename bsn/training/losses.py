@@ -52,6 +52,20 @@ def critic_loss(critic: nn.Module, batch: Batch, target: torch.Tensor) -> tuple[
     return ((q - target) ** 2).mean(1).sum(), q
 
 
+def value_target(
+    critic: nn.Module, actor: FactorizedActor, obs: torch.Tensor, alpha: torch.Tensor, aggregation: str
+) -> torch.Tensor:
+    """SAC v1's target for V(s): min_k Q_k(s, a) - E(s), a ~ pi(.|s), one sample."""
+    with torch.no_grad():
+        pi = actor(obs)
+        return critic(obs, pi.action).min(0).values - entropy_term(pi.node_log_prob, alpha, aggregation)
+
+
+def value_regression(value: nn.Module, obs: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Mean squared error of V(s) against its target."""
+    return ((value(obs) - target) ** 2).mean()
+
+
 def value_loss(
     value: nn.Module,
     critic: nn.Module,
@@ -61,10 +75,7 @@ def value_loss(
     aggregation: str,
 ) -> torch.Tensor:
     """SAC v1: V(s) regresses on E_a~pi[min_k Q_k(s, a) - E(s)]."""
-    with torch.no_grad():
-        pi = actor(obs)
-        target = critic(obs, pi.action).min(0).values - entropy_term(pi.node_log_prob, alpha, aggregation)
-    return ((value(obs) - target) ** 2).mean()
+    return value_regression(value, obs, value_target(critic, actor, obs, alpha, aggregation))
 
 
 def actor_loss(pi, q_pi: torch.Tensor, alpha: torch.Tensor, aggregation: str) -> torch.Tensor:

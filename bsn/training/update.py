@@ -6,6 +6,8 @@
   2. one gradient step on the twin critics' TD loss (plus the V loss for the paper preset);
   3. one gradient step on the actor loss E[E(s) - min_k Q_k(s, a~pi)] against the updated critics, and
      on the temperature loss (its gradient reaches only log alpha, so it shares the actor's step);
+     (`update_order: actor_first`, the authors' order, swaps 2 and 3: all targets are taken before
+     either step, so V, the actor and Q all learn from the networks as they were, as in their code);
   4. Polyak averaging of the target networks.
 How a gradient step is taken is the only thing that differs between the two forms:
 `EagerSteps` (backward() and torch's fused Adam kernel) and `FunctionalSteps` (torch.func gradients
@@ -75,21 +77,22 @@ def sac_update(agent, batch, alpha: torch.Tensor, steps) -> UpdateResult:
     """One update of `agent` (a BSACAgent) in place. `alpha` is the temperature before the update,
     detached; `steps` takes the gradient steps (EagerSteps or FunctionalSteps)."""
     cfg = agent.cfg
+    # Every target from the networks as they are before this update.
     if agent.value is None:
         target = losses.q_target(
             batch, agent.actor, agent.critic_target, alpha, cfg.gamma, cfg.reward_scale, cfg.entropy
         )
+        v_target = None
     else:
         target = losses.v_target_q_target(batch, agent.value_target, cfg.gamma, cfg.reward_scale)
+        v_target = losses.value_target(agent.critic, agent.actor, batch.obs, alpha, cfg.entropy)
 
     def critic_objective(critic, value):
         q_loss, q = losses.critic_loss(critic, batch, target)
         v_loss = q_loss.new_zeros(())
         if value is not None:
-            v_loss = losses.value_loss(value, critic, agent.actor, batch.obs, alpha, cfg.entropy)
+            v_loss = losses.value_regression(value, batch.obs, v_target)
         return q_loss + v_loss, (q_loss, v_loss, q)
-
-    critic_total, (q_loss, v_loss, q) = steps.critic_step(critic_objective)
 
     # The actor's gradients flow from every tactic's log-prob, and from Q into parents via children.
     def actor_objective(actor, log_alpha):
@@ -101,7 +104,12 @@ def sac_update(agent, batch, alpha: torch.Tensor, steps) -> UpdateResult:
             t_loss = losses.temperature_loss(log_alpha, pi.node_log_prob, agent.target_entropy)
         return a_loss + t_loss, (a_loss, t_loss, pi)
 
-    _, (a_loss, t_loss, pi) = steps.actor_step(actor_objective)
+    if cfg.update_order == "critics_first":  # the actor is trained against the updated critics
+        critic_total, (q_loss, v_loss, q) = steps.critic_step(critic_objective)
+        _, (a_loss, t_loss, pi) = steps.actor_step(actor_objective)
+    else:  # "actor_first" (the authors' code): the actor against the critics before their step
+        _, (a_loss, t_loss, pi) = steps.actor_step(actor_objective)
+        critic_total, (q_loss, v_loss, q) = steps.critic_step(critic_objective)
     with torch.no_grad():
         agent.update_targets()
     return UpdateResult(critic_total, q_loss, v_loss, q, a_loss, t_loss, pi.log_prob, pi.node_log_prob)

@@ -1,0 +1,9 @@
+# yaml-language-server: $schema=../bsn-spec.schema.json
+# Ablation of hopper_3p: one shared observation encoder with small per-tactic heads.
+name: hopper_3p_shared
+robot: {env: Hopper-v5}
+policy: {trunk: shared}
+tactics:
+  - {name: hip, actuators: [thigh_joint]}
+  - {name: knee, actuators: [leg_joint], parents: [hip]}
+  - {name: ankle, actuators: [foot_joint], parents: [knee]}
