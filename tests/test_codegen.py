@@ -36,10 +36,10 @@ def generated_pair(spec, tmp_path):
 
 
 @pytest.mark.parametrize("spec_name", sorted(p.stem for p in SPECS.glob("*.yaml")))
-@pytest.mark.parametrize("trunk", ["separate", "shared"])
-def test_generated_actor_equals_the_library_actor(spec_name, trunk, tmp_path):
+@pytest.mark.parametrize(("trunk", "std"), [("separate", "log_std"), ("shared", "log_std"), ("separate", "clamped")])
+def test_generated_actor_equals_the_library_actor(spec_name, trunk, std, tmp_path):
     spec = bsn.load_spec(SPECS / f"{spec_name}.yaml")
-    spec.policy.trunk = trunk
+    spec.policy.trunk, spec.policy.std = trunk, std
     path, library, standalone, obs_dim = generated_pair(spec, tmp_path)
     assert "import torch" in path.read_text() and "bsn" not in path.read_text().split('"""', 2)[2].split("class")[0]
     obs = torch.randn(16, obs_dim)

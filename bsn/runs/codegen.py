@@ -86,9 +86,9 @@ def _gaussian(out: torch.Tensor, out_max: int, dim: int) -> tuple[torch.Tensor, 
     return mean, LOG_STD_MIN + 0.5 * (LOG_STD_MAX - LOG_STD_MIN) * (torch.tanh(raw) + 1)
 
 
-def _log_prob(pre: torch.Tensor, mean: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
-    """log N(pre; mean, std) - log(1 - tanh(pre)^2), summed over the tactic's actuators."""
-    z = (pre - mean) * torch.exp(-log_std)
+def _log_prob(pre: torch.Tensor, z: torch.Tensor, log_std: torch.Tensor) -> torch.Tensor:
+    """log N(pre; mean, std) - log(1 - tanh(pre)^2), summed over the tactic's actuators, with
+    z = (pre - mean) / std the standard-normal draw itself (exact even for a tiny std)."""
     gaussian = -0.5 * z * z - log_std - 0.5 * math.log(2 * math.pi)
     log_det = 2.0 * (math.log(2.0) - pre - nn.functional.softplus(-2.0 * pre))
     return (gaussian - log_det).sum(-1)
@@ -114,10 +114,11 @@ class {cls}(nn.Module):
         def tactic(block: int, k: int, cond: list[int], out_max: int, idx: list[int]) -> torch.Tensor:
             c = torch.cat([actions[i] for i in cond], dim=1) if cond else None
             mean, log_std = _gaussian(self.blocks[block].member(k, context, c), out_max, len(idx))
-            pre = mean if noise is None else mean + torch.exp(log_std) * noise[:, idx]
+            z = torch.zeros_like(mean) if noise is None else noise[:, idx]
+            pre = mean + torch.exp(log_std) * z
             for j, i in enumerate(idx):
                 actions[i] = torch.tanh(pre[:, j : j + 1])
-            return _log_prob(pre, mean, log_std) - torch.log(self.half_range[idx]).sum()
+            return _log_prob(pre, z, log_std) - torch.log(self.half_range[idx]).sum()
 
 {calls}
         return torch.cat(actions, dim=1), log_prob
