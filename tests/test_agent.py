@@ -313,9 +313,7 @@ def test_actor_first_trains_the_actor_against_the_critics_before_their_step():
     for agent in (first, frozen, moving):
         torch.manual_seed(7)
         agent.update(batch)
-    for (name, p), q, r in zip(
-        first.actor.named_parameters(), frozen.actor.parameters(), moving.actor.parameters(), strict=True
-    ):
+    for (name, p), q in zip(first.actor.named_parameters(), frozen.actor.parameters(), strict=True):
         assert torch.allclose(p, q, atol=1e-7), name
     assert not all(torch.equal(p, r) for p, r in zip(first.actor.parameters(), moving.actor.parameters(), strict=True))
     # and the critics still take their step, from the same targets
