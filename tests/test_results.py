@@ -88,3 +88,25 @@ def test_late_average_uses_every_evaluation_after_80_percent():
     # (80k, 100k] holds 90k and 100k: seed 0 averages 950, seed 1 1,000; their mean is 975.
     assert "evaluations in (80,000, 100,000]" in text
     assert text.splitlines()[2].endswith("| 975 [950, 1000] (975) |")
+
+
+def test_source_commit_names_the_checkout_and_marks_tracked_changes(tmp_path):
+    import subprocess
+
+    from bsn.runs.run_dir import package_versions, source_commit
+
+    assert source_commit(tmp_path) == "unknown"  # not a git checkout
+    git = ["git", "-C", str(tmp_path), "-c", "user.name=t", "-c", "user.email=t@t"]
+    subprocess.run([*git, "init", "-q"], check=True)
+    assert source_commit(tmp_path) == "unknown"  # no commit yet
+    (tmp_path / "a.py").write_text("x = 1\n")
+    subprocess.run([*git, "add", "a.py"], check=True)
+    subprocess.run([*git, "commit", "-qm", "a"], check=True)
+    head = subprocess.run([*git, "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    (tmp_path / "untracked.txt").write_text("run output\n")
+    assert source_commit(tmp_path) == head  # untracked files do not make it dirty
+    (tmp_path / "a.py").write_text("x = 2\n")
+    assert source_commit(tmp_path) == f"{head}-dirty"
+    (tmp_path / "sub").mkdir()
+    assert source_commit(tmp_path / "sub") == "unknown"  # inside some repository, but not its top: not bsn's own
+    assert "commit" in package_versions()

@@ -4,7 +4,7 @@ RUN/
   spec.yaml          the spec as written (when it came from a file)
   config.json        resolved spec (all train values), seed, steps, threads, and the runtime that ran
                      (device, compiled or eager, precision, CPU model and capability)
-  versions.json      python, torch, gymnasium, mujoco, bsn versions
+  versions.json      python, torch, gymnasium, mujoco, bsn versions, and the git commit of the bsn source
   metrics.csv        training metrics every `log_every` steps (names: docs in README)
   evaluations.csv    step, mean and std of the deterministic evaluation, every return
   tb/                TensorBoard events
@@ -17,6 +17,7 @@ from __future__ import annotations
 import csv
 import json
 import platform
+import subprocess
 from importlib import metadata
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -109,7 +110,32 @@ def package_versions() -> dict[str, str]:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             pass
+    versions["commit"] = source_commit()
     return versions
+
+
+SOURCE_ROOT = Path(__file__).resolve().parents[2]  # the folder holding the bsn package
+
+
+def source_commit(root: Path = SOURCE_ROOT) -> str:
+    """`git rev-parse --short HEAD` of the bsn source tree, with "-dirty" when tracked files differ
+    from it; "unknown" when bsn is not run from its own git checkout (an installed wheel, or a
+    site-packages that happens to sit inside some other repository)."""
+
+    def git(*args: str) -> str:
+        done = subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True, timeout=10)
+        if done.returncode:
+            raise OSError(done.stderr)
+        return done.stdout.strip()
+
+    try:
+        if Path(git("rev-parse", "--show-toplevel")).resolve() != Path(root).resolve():
+            return "unknown"
+        commit = git("rev-parse", "--short", "HEAD")
+        dirty = git("status", "--porcelain", "--untracked-files=no")
+    except (OSError, subprocess.SubprocessError):  # no git, not a checkout, no commit yet
+        return "unknown"
+    return f"{commit}-dirty" if dirty else commit
 
 
 class CsvLog:
