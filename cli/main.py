@@ -389,27 +389,34 @@ def plot(
     env: Annotated[list[str] | None, typer.Option(help="Envs to plot (default: all in the store).")] = None,
     out_dir: Annotated[Path | None, typer.Option(help="Where to write (default: WORKSPACE/plots).")] = None,
     finished_only: Annotated[bool, typer.Option(help="Leave out runs still running or interrupted.")] = False,
+    reference: Annotated[
+        str, typer.Option(help="The algorithm label every other is compared with (difference, P(better)).")
+    ] = "sac",
 ) -> None:
-    """Learning curves (mean and 95% bootstrap CI over seeds; every seed in ENV_seeds.png) and a
-    table of returns, per env."""
-    from bsn.study.report import load_curves, plot_seeds, table
-    from bsn.study.report import plot as plot_curves
+    """Learning curves (mean and 95% bootstrap CI over seeds; every seed in ENV_seeds.png) and tables of
+    returns and of each algorithm against --reference, per env."""
+    from bsn.study.report import load_curves
     from bsn.study.results import ResultsDB, ResultsError
 
-    with _user_errors(ResultsError):
+    with _user_errors(ResultsError, OSError):
         db = ResultsDB.open_existing(workspace)
-    envs = env or sorted({r["env"] for r in db.runs()})
-    target = out_dir or workspace / "plots"
-    for name in envs:
-        curves = load_curves(db, name, include_unfinished=not finished_only)
-        if not curves.steps:
-            err.print(f"{name}: no evaluations yet")
-            continue
-        written = [*plot_curves(curves, target / f"{name}"), plot_seeds(curves, target / f"{name}")]
-        text = table(curves)
-        (target / f"{name}.md").write_text(text)
-        out.print(text, markup=False)
-        out.print("wrote " + ", ".join(str(p) for p in [*written, target / f"{name}.md"]))
+        target = out_dir or workspace / "plots"
+        for name in env or sorted({r["env"] for r in db.runs()}):
+            curves = load_curves(db, name, include_unfinished=not finished_only)
+            if not curves.steps:
+                err.print(f"{name}: no evaluations yet")
+                continue
+            _draw_env(curves, target, reference)
+
+
+def _draw_env(curves, target: Path, reference: str) -> None:
+    from bsn.study.report import draw as draw_report
+
+    written, text = draw_report(curves, target, reference)
+    out.print(text, markup=False)
+    if reference not in curves.steps:
+        err.print(f"{curves.env}: no algorithm labelled {reference!r}, so no comparison table (--reference LABEL)")
+    out.print("wrote " + ", ".join(str(p) for p in written))
 
 
 @app.command()

@@ -5,7 +5,9 @@ bootstrap confidence band (2,000 resamples of the seeds, fixed RNG seed). Tables
 fixed budgets, the mean, the interquartile mean (IQM: mean of the middle 50% of seeds,
 as in rliable) and the bootstrap CI of the mean; and the same statistics of each seed's
 average over its evaluations in the last 20% of the common budget, which one unlucky
-evaluation moves far less than a single point.
+evaluation moves far less than a single point. A second table sets every algorithm against
+a reference (bsn's SAC-1P, labelled `sac`, unless told otherwise): the difference of means
+and the probability of improvement, each with its bootstrap CI (bsn.study.stats).
 """
 
 from __future__ import annotations
@@ -16,9 +18,11 @@ from pathlib import Path
 import numpy as np
 
 from bsn.study.results import ResultsDB
+from bsn.study.stats import bootstrap_ci, compare, iqm
 
 TABLE_STEPS = (100_000, 300_000, 1_000_000)
 LATE_FRACTION = 0.2  # the "last 20%" column averages evaluations after 80% of the budget
+REFERENCE = "sac"  # bsn's SAC-1P in the studies of docs/results.md
 
 
 @dataclass
@@ -42,25 +46,6 @@ def load_curves(db: ResultsDB, env: str, include_unfinished: bool = True) -> Cur
         steps[algo] = np.array(common)
         returns[algo] = np.array([[r[s] for s in common] for r in runs])
     return Curves(env, steps, returns)
-
-
-def bootstrap_ci(values: np.ndarray, n: int = 2000, seed: int = 0, level: float = 0.95) -> tuple:
-    """Percentile bootstrap CI of the mean over axis 0 (seeds). Returns (low, high) arrays."""
-    values = np.asarray(values, dtype=float)
-    if values.shape[0] < 2:
-        return values.mean(0), values.mean(0)
-    rng = np.random.default_rng(seed)
-    idx = rng.integers(0, values.shape[0], size=(n, values.shape[0]))
-    means = values[idx].mean(1)
-    alpha = (1 - level) / 2
-    return np.quantile(means, alpha, axis=0), np.quantile(means, 1 - alpha, axis=0)
-
-
-def iqm(values: np.ndarray) -> float:
-    """Interquartile mean: mean of the values between the 25th and 75th percentiles (trimmed 25% each side)."""
-    v = np.sort(np.asarray(values, dtype=float))
-    k = int(np.floor(0.25 * len(v)))
-    return float(v[k : len(v) - k].mean()) if len(v) > 2 * k else float(v.mean())
 
 
 def plot(curves: Curves, out_stem: Path) -> list[Path]:
@@ -134,12 +119,23 @@ def _at(steps: np.ndarray, budget: int) -> int | None:
     return int(where[-1]) if len(where) else None
 
 
-def table(curves: Curves, budgets: tuple[int, ...] = TABLE_STEPS) -> str:
-    """Markdown table of returns at the fixed budgets every algorithm reached, and at the final common step."""
+def _final(curves: Curves) -> tuple[int, int]:
+    """The last step every algorithm reached, and where its "last 20%" begins."""
     finals = [int(s[-1]) for s in curves.steps.values() if len(s)]
     final = min(finals) if finals else 0
+    return final, int((1 - LATE_FRACTION) * final)
+
+
+def _late(steps: np.ndarray, returns: np.ndarray, late_from: int, final: int) -> np.ndarray | None:
+    """Each seed's average over its evaluations in (late_from, final]."""
+    late = (steps > late_from) & (steps <= final)
+    return returns[:, late].mean(1) if late.any() else None
+
+
+def table(curves: Curves, budgets: tuple[int, ...] = TABLE_STEPS) -> str:
+    """Markdown table of returns at the fixed budgets every algorithm reached, and at the final common step."""
+    final, late_from = _final(curves)
     columns = [b for b in budgets if b <= final] + ([final] if final and final not in budgets else [])
-    late_from = int((1 - LATE_FRACTION) * final)
     headers = [f"{b:,} steps: mean [95% CI] (IQM)" for b in columns]
     if final:
         headers.append(f"average of evaluations in ({late_from:,}, {final:,}]: mean [95% CI] (IQM)")
@@ -148,8 +144,7 @@ def table(curves: Curves, budgets: tuple[int, ...] = TABLE_STEPS) -> str:
         steps, returns = curves.steps[algo], curves.returns[algo]
         per_seed = [returns[:, i] if (i := _at(steps, b)) is not None else None for b in columns]
         if final:
-            late = (steps > late_from) & (steps <= final)
-            per_seed.append(returns[:, late].mean(1) if late.any() else None)
+            per_seed.append(_late(steps, returns, late_from, final))
         cells = ["-" if vals is None else _summary(vals) for vals in per_seed]
         lines.append(f"| {algo} | {returns.shape[0]} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
@@ -158,3 +153,64 @@ def table(curves: Curves, budgets: tuple[int, ...] = TABLE_STEPS) -> str:
 def _summary(per_seed: np.ndarray) -> str:
     low, high = bootstrap_ci(per_seed[:, None])
     return f"{per_seed.mean():.0f} [{float(low[0]):.0f}, {float(high[0]):.0f}] ({iqm(per_seed):.0f})"
+
+
+def comparison_table(curves: Curves, reference: str = REFERENCE) -> str:
+    """Markdown table of every other algorithm against `reference` at the final common step and over
+    the last 20%: difference of means and probability of improvement (P(X > Y) over pairs of seeds,
+    ties 1/2), each with a 95% bootstrap CI over the seeds of both. Empty when `reference` has no
+    evaluations here or is alone."""
+    final, late_from = _final(curves)
+    others = [a for a in sorted(curves.steps) if a != reference and len(curves.steps[a])]
+    if not final or reference not in curves.steps or not len(curves.steps[reference]) or not others:
+        return ""
+
+    def values(algo: str) -> tuple[np.ndarray | None, np.ndarray | None]:
+        steps, returns = curves.steps[algo], curves.returns[algo]
+        i = _at(steps, final)
+        return (returns[:, i] if i is not None else None), _late(steps, returns, late_from, final)
+
+    headers = []
+    for where in (f"{final:,} steps", f"average of ({late_from:,}, {final:,}]"):
+        headers += [f"{where}: mean - {reference} [95% CI]", f"{where}: P(better than {reference}) [95% CI]"]
+    ref = values(reference)
+    ref_seeds = curves.returns[reference].shape[0]
+    lines = [
+        f"| {curves.env} against {reference} ({ref_seeds} seeds) | seeds | " + " | ".join(headers) + " |",
+        "|---|---:|" + "---:|" * len(headers),
+    ]
+    for algo in others:
+        cells = []
+        for x, y in zip(values(algo), ref, strict=True):
+            if x is None or y is None:
+                cells += ["-", "-"]
+                continue
+            c = compare(x, y)
+            (dl, dh), (pl, ph) = c.difference_ci, c.improvement_ci
+            cells += [f"{c.difference:+.0f} [{dl:+.0f}, {dh:+.0f}]", f"{c.improvement:.2f} [{pl:.2f}, {ph:.2f}]"]
+        lines.append(f"| {algo} | {curves.returns[algo].shape[0]} | " + " | ".join(cells) + " |")
+    lines.append("")
+    lines.append(
+        f"P(better than {reference}): the chance that a seed of the row beats a seed of {reference} "
+        "(ties count 1/2; rliable's probability of improvement). CIs: 2,000 bootstrap resamples "
+        "of each algorithm's seeds, drawn independently."
+    )
+    return "\n".join(lines) + "\n"
+
+
+def report(curves: Curves, reference: str = REFERENCE) -> str:
+    """The markdown file `bsn plot` writes per env: the returns table, then the comparison."""
+    comparison = comparison_table(curves, reference)
+    return table(curves) + ("\n" + comparison if comparison else "")
+
+
+def draw(curves: Curves, out_dir: Path, reference: str = REFERENCE) -> tuple[list[Path], str]:
+    """Every figure and table of one env into `out_dir`: ENV.png/.svg (band), ENV_seeds.png and
+    ENV.md (`report`). Returns the files written and the markdown."""
+    out_dir = Path(out_dir)
+    stem = out_dir / curves.env
+    written = [*plot(curves, stem), plot_seeds(curves, stem)]
+    text = report(curves, reference)
+    md = out_dir / f"{curves.env}.md"
+    md.write_text(text)
+    return [*written, md], text
