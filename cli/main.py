@@ -365,7 +365,7 @@ def runs(
 
     with _user_errors(ResultsError):
         db = ResultsDB.open_existing(workspace)
-    table = Table("env", "algo", "seed", "steps", "status", "evals", "last step", "last return", "wall (min)")
+    table = Table("env", "algo", "seed", "steps", "status", "evals", "last step", "last return", "wall (min)", "commit")
     for run in db.runs(env=env, algo=algo, status=status):
         evals = db.evals(run["id"])
         last = evals[-1] if evals else None
@@ -379,25 +379,75 @@ def runs(
             str(last["step"]) if last else "-",
             f"{last['mean']:.1f}" if last else "-",
             f"{run['wall_s'] / 60:.1f}" if run["wall_s"] else "-",
+            json.loads(run["versions"] or "{}").get("commit", "unknown"),
         )
     out.print(table)
+
+
+results_app = typer.Typer(help="A study's evaluations as CSV files to keep in git.", no_args_is_help=True)
+app.add_typer(results_app, name="results")
+
+
+@results_app.command("export")
+def results_export(
+    workspace: Annotated[Path, typer.Option(help="Workspace with results.db.")] = Path("workspace"),
+    out_dir: Annotated[Path, typer.Option("--out", help="Folder of the ENV_evaluations.csv files.")] = Path(
+        "docs/results"
+    ),
+    env: Annotated[list[str] | None, typer.Option(help="Envs to export (default: all in the store).")] = None,
+    finished_only: Annotated[bool, typer.Option(help="Leave out runs still running or interrupted.")] = False,
+) -> None:
+    """Write every evaluation of a workspace to OUT/ENV_evaluations.csv, one row per (algo, seed, step);
+    rows already in the file that the workspace no longer has are kept."""
+    from bsn.study.evaluations import EvaluationsError, export
+    from bsn.study.results import ResultsDB, ResultsError
+
+    with _user_errors(ResultsError, EvaluationsError, OSError):
+        db = ResultsDB.open_existing(workspace)
+        for name in env or sorted({r["env"] for r in db.runs()}):
+            done = export(db, out_dir, name, include_unfinished=not finished_only)
+            out.print(
+                f"{done.path}: {done.rows} rows ({done.added} new, {done.changed} changed, "
+                f"{done.kept} kept from the file)",
+                soft_wrap=True,
+            )
 
 
 @app.command()
 def plot(
     workspace: Annotated[Path, typer.Option(help="Workspace with results.db.")] = Path("workspace"),
-    env: Annotated[list[str] | None, typer.Option(help="Envs to plot (default: all in the store).")] = None,
-    out_dir: Annotated[Path | None, typer.Option(help="Where to write (default: WORKSPACE/plots).")] = None,
+    env: Annotated[list[str] | None, typer.Option(help="Envs to plot (default: all there are).")] = None,
+    out_dir: Annotated[
+        Path | None, typer.Option(help="Where to write (default: WORKSPACE/plots, or beside each CSV).")
+    ] = None,
     finished_only: Annotated[bool, typer.Option(help="Leave out runs still running or interrupted.")] = False,
+    csv: Annotated[
+        list[Path] | None, typer.Option("--csv", help="Draw from this ENV_evaluations.csv instead of results.db.")
+    ] = None,
+    from_dir: Annotated[
+        Path | None, typer.Option("--from", help="Draw from every ENV_evaluations.csv in this folder.")
+    ] = None,
     reference: Annotated[
         str, typer.Option(help="The algorithm label every other is compared with (difference, P(better)).")
     ] = "sac",
 ) -> None:
     """Learning curves (mean and 95% bootstrap CI over seeds; every seed in ENV_seeds.png) and tables of
-    returns and of each algorithm against --reference, per env."""
-    from bsn.study.report import load_curves
+    returns and of each algorithm against --reference, per env; from results.db or from the CSVs
+    `bsn results export` writes."""
+    from bsn.study.evaluations import EvaluationsError, find
+    from bsn.study.report import load_csv, load_curves
     from bsn.study.results import ResultsDB, ResultsError
 
+    if csv or from_dir:
+        with _user_errors(EvaluationsError, OSError):
+            sources = [*(csv or []), *(find(from_dir) if from_dir else [])]
+            if not sources:
+                raise _fail(f"{from_dir}: no *_evaluations.csv here")
+            for path in sources:
+                curves = load_csv(path)
+                if not env or curves.env in env:
+                    _draw_env(curves, out_dir or path.parent, reference)
+        return
     with _user_errors(ResultsError, OSError):
         db = ResultsDB.open_existing(workspace)
         target = out_dir or workspace / "plots"

@@ -1,10 +1,11 @@
-"""The report: comparison statistics against a reference algorithm."""
+"""The report: comparison statistics, the evaluations CSV and its round trip."""
 
 import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from bsn.study.report import Curves, comparison_table, report, table
+from bsn.study import evaluations
+from bsn.study.report import Curves, comparison_table, load_csv, load_curves, report, table
 from bsn.study.results import ResultsDB
 from bsn.study.stats import compare, probability_of_improvement
 from bsn_cli.main import app
@@ -75,3 +76,117 @@ def test_cli_plot_writes_the_comparison_and_says_when_the_reference_is_missing(t
     other = runner.invoke(app, ["plot", "--workspace", str(tmp_path), "--reference", "x"])
     assert other.exit_code == 0 and "no algorithm labelled 'x'" in other.stderr
     assert "against" not in (tmp_path / "plots" / "E.md").read_text()
+
+
+# -- the evaluations CSV --------------------------------------------------------------------
+
+
+def _store(path, runs, commit="abc1234"):
+    """A results store with runs {(algo, seed, budget): {step: [returns]}}."""
+    db = ResultsDB(path)
+    for (algo, seed, budget), evals in runs.items():
+        rid = db.upsert_run(
+            f"E/{algo}/seed{seed}/{budget}",
+            env="E",
+            algo=algo,
+            seed=seed,
+            steps=budget,
+            config={},
+            versions={"python": "3.11", "commit": commit},
+            status="finished",
+        )
+        for step, returns in evals.items():
+            db.add_eval(rid, step, returns)
+    return db
+
+
+def _study(seeds=(0, 1, 2), budget=100_000, algos=("sac", "bsac", "sb3-td3")):
+    rng = np.random.default_rng(1)
+    return {
+        (algo, seed, budget): {
+            step: list(rng.normal(step / 100 + 10 * k, 50, size=3)) for step in range(20_000, budget + 1, 20_000)
+        }
+        for k, algo in enumerate(algos)
+        for seed in seeds
+    }
+
+
+def test_csv_round_trip_gives_the_tables_results_db_gives(tmp_path):
+    db = _store(tmp_path / "results.db", _study())
+    done = evaluations.export(db, tmp_path / "docs", "E")
+    assert done.path == tmp_path / "docs" / "E_evaluations.csv"
+    assert (done.rows, done.added, done.changed, done.kept) == (45, 45, 0, 0)  # 3 algos x 3 seeds x 5
+    lines = done.path.read_text().splitlines()
+    assert lines[0] == "algo,seed,step,mean_return,std_return,returns,commit"
+    assert lines[1].startswith("bsac,0,20000,") and lines[1].endswith(",abc1234")
+    assert len(lines[1].split(",")[5].split()) == 3  # every episode's return
+    from_db, from_csv = load_curves(db, "E"), load_csv(done.path)
+    assert from_csv.env == "E"
+    assert table(from_csv) == table(from_db) and report(from_csv) == report(from_db)
+    assert "| bsac | 3 |" in comparison_table(from_csv)
+    again = evaluations.export(db, tmp_path / "docs", "E")
+    assert (again.added, again.changed, again.kept) == (0, 0, 0) and done.path.read_text() == "\n".join(lines) + "\n"
+
+
+def test_a_later_export_keeps_the_rows_of_runs_no_longer_in_the_workspace(tmp_path):
+    first = _store(tmp_path / "a.db", _study(seeds=(0, 1)), commit="aaaaaaa")
+    evaluations.export(first, tmp_path, "E")
+    # A new workspace: seed 2 only, and seed 1 of sac again with one evaluation that differs.
+    later_runs = _study(seeds=(2,))
+    later_runs[("sac", 1, 100_000)] = {40_000: [1.0, 2.0, 3.0]}
+    later = _store(tmp_path / "b.db", later_runs, commit="bbbbbbb")
+    done = evaluations.export(later, tmp_path, "E")
+    assert (done.added, done.changed, done.kept) == (15, 1, 29)  # 30 old rows, one replaced
+    rows = {r.key: r for r in evaluations.read(done.path)}
+    assert len(rows) == done.rows == 45
+    assert rows[("sac", 1, 40_000)].mean == 2.0 and rows[("sac", 1, 40_000)].commit == "bbbbbbb"
+    assert rows[("sac", 1, 60_000)].commit == "aaaaaaa" and rows[("bsac", 2, 20_000)].commit == "bbbbbbb"
+    assert load_csv(done.path).returns["sac"].shape == (3, 5)
+
+
+def test_one_seed_run_at_two_budgets_is_one_seed(tmp_path):
+    runs = {
+        ("sac", 0, 20_000): {10_000: [1.0], 20_000: [2.0]},
+        ("sac", 0, 30_000): {10_000: [5.0], 20_000: [6.0], 30_000: [7.0]},
+    }
+    curves = load_curves(_store(tmp_path / "r.db", runs), "E")
+    assert curves.returns["sac"].tolist() == [[5.0, 6.0, 7.0]]  # the longer run gives the rows
+
+
+def test_runs_recorded_before_commits_were_say_unknown(tmp_path):
+    db = ResultsDB(tmp_path / "r.db")
+    rid = db.upsert_run("E/a/seed0/10", env="E", algo="a", seed=0, steps=10, config={}, versions={}, status="finished")
+    db.add_eval(rid, 10, [1.0])
+    assert [r.commit for r in evaluations.from_db(db, "E")] == ["unknown"]
+
+
+def test_a_csv_without_the_columns_is_refused(tmp_path):
+    path = tmp_path / "E_evaluations.csv"
+    path.write_text("step,mean_return\n1,2\n")
+    with pytest.raises(evaluations.EvaluationsError, match="no column algo, seed"):
+        evaluations.read(path)
+
+
+def test_cli_export_then_plot_from_the_csv_alone(tmp_path):
+    ws = tmp_path / "ws"
+    _store(ws / "results.db", _study())
+    runner = CliRunner()
+    exported = runner.invoke(app, ["results", "export", "--workspace", str(ws), "--out", str(tmp_path / "docs")])
+    assert exported.exit_code == 0, exported.output
+    assert "E_evaluations.csv: 45 rows (45 new, 0 changed, 0 kept from the file)" in exported.stdout
+    from_db = runner.invoke(app, ["plot", "--workspace", str(ws)])
+    assert from_db.exit_code == 0, from_db.output
+    from_csv = runner.invoke(app, ["plot", "--from", str(tmp_path / "docs"), "--workspace", str(tmp_path / "none")])
+    assert from_csv.exit_code == 0, from_csv.output
+    docs = tmp_path / "docs"
+    assert (docs / "E.md").read_text() == (ws / "plots" / "E.md").read_text()
+    assert "| E against sac (3 seeds) |" in (docs / "E.md").read_text()
+    for name in ("E.png", "E.svg", "E_seeds.png"):
+        assert (docs / name).stat().st_size > 5000
+    other = runner.invoke(
+        app, ["plot", "--csv", str(docs / "E_evaluations.csv"), "--out-dir", str(tmp_path / "o"), "--reference", "x"]
+    )
+    assert other.exit_code == 0 and "no algorithm labelled 'x'" in other.stderr
+    assert "against" not in (tmp_path / "o" / "E.md").read_text()
+    empty = runner.invoke(app, ["plot", "--from", str(tmp_path / "o")])
+    assert empty.exit_code == 1 and "no *_evaluations.csv" in empty.stderr

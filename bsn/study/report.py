@@ -1,4 +1,4 @@
-"""Learning curves and return tables over seeds, from the results store.
+"""Learning curves and return tables over seeds, from results.db or from the evaluations CSVs.
 
 Curves: x = environment steps; per algorithm the mean over seeds and a 95% percentile
 bootstrap confidence band (2,000 resamples of the seeds, fixed RNG seed). Tables: at
@@ -12,11 +12,14 @@ and the probability of improvement, each with its bootstrap CI (bsn.study.stats)
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from bsn.study import evaluations
+from bsn.study.evaluations import Evaluation
 from bsn.study.results import ResultsDB
 from bsn.study.stats import bootstrap_ci, compare, iqm
 
@@ -32,20 +35,27 @@ class Curves:
     returns: dict[str, np.ndarray]  # algo -> [seeds, steps] mean evaluation returns
 
 
-def load_curves(db: ResultsDB, env: str, include_unfinished: bool = True) -> Curves:
-    per_algo: dict[str, list[dict[int, float]]] = {}
-    for run in db.runs(env=env):
-        if run["status"] != "finished" and not include_unfinished:
-            continue
-        points = {int(e["step"]): float(e["mean"]) for e in db.evals(run["id"])}
-        if points:
-            per_algo.setdefault(run["algo"], []).append(points)
+def curves_of(env: str, rows: Iterable[Evaluation]) -> Curves:
+    """Curves from evaluation rows: per algorithm, the steps every one of its seeds evaluated."""
+    per_algo: dict[str, dict[int, dict[int, float]]] = {}
+    for row in rows:
+        per_algo.setdefault(row.algo, {}).setdefault(row.seed, {})[row.step] = row.mean
     steps, returns = {}, {}
-    for algo, runs in per_algo.items():
+    for algo, seeds in per_algo.items():
+        runs = [seeds[s] for s in sorted(seeds)]
         common = sorted(set.intersection(*(set(r) for r in runs)))
-        steps[algo] = np.array(common)
-        returns[algo] = np.array([[r[s] for s in common] for r in runs])
+        steps[algo] = np.array(common, dtype=int)
+        returns[algo] = np.array([[r[s] for s in common] for r in runs], dtype=float).reshape(len(runs), len(common))
     return Curves(env, steps, returns)
+
+
+def load_curves(db: ResultsDB, env: str, include_unfinished: bool = True) -> Curves:
+    return curves_of(env, evaluations.from_db(db, env, include_unfinished))
+
+
+def load_csv(path: str | Path) -> Curves:
+    """Curves from an ENV_evaluations.csv alone (no results.db)."""
+    return curves_of(evaluations.env_of(path), evaluations.read(path))
 
 
 def plot(curves: Curves, out_stem: Path) -> list[Path]:

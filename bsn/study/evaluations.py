@@ -1,0 +1,148 @@
+"""Every evaluation of a study, one CSV per env, small enough to keep in git.
+
+docs/results/ENV_evaluations.csv has one row per evaluation:
+
+    algo, seed, step, mean_return, std_return, returns, commit
+
+`returns` holds every episode's return (space-separated, 3 decimals, as in a run's
+evaluations.csv); mean and std keep full precision, so figures and tables drawn from the
+file are the ones drawn from results.db. `commit` is the bsn checkout that ran the run
+("unknown" for runs recorded before commits were, "-dirty" for uncommitted changes).
+
+Rows are keyed by (algo, seed, step). Exporting into an existing file replaces the rows
+the workspace has again and keeps every other row, so a later export with more seeds or a
+longer budget never loses runs that are no longer in the workspace.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections.abc import Iterable
+from pathlib import Path
+from typing import NamedTuple
+
+from bsn.study.results import ResultsDB
+
+FIELDS = ("algo", "seed", "step", "mean_return", "std_return", "returns", "commit")
+SUFFIX = "_evaluations.csv"
+
+
+class EvaluationsError(Exception):
+    """An evaluations CSV that cannot be read."""
+
+
+class Evaluation(NamedTuple):
+    algo: str
+    seed: int
+    step: int
+    mean: float
+    std: float
+    returns: tuple[float, ...]
+    commit: str
+
+    @property
+    def key(self) -> tuple[str, int, int]:
+        return self.algo, self.seed, self.step
+
+
+class Export(NamedTuple):
+    """What one export did to one file."""
+
+    path: Path
+    rows: int  # in the file now
+    added: int
+    changed: int
+    kept: int  # in the file before and not in the workspace
+
+
+def csv_path(folder: str | Path, env: str) -> Path:
+    return Path(folder) / f"{env}{SUFFIX}"
+
+
+def env_of(path: str | Path) -> str:
+    """Walker2d-v5_evaluations.csv -> Walker2d-v5 (any other name: its stem)."""
+    name = Path(path).name
+    return name[: -len(SUFFIX)] if name.endswith(SUFFIX) else Path(path).stem
+
+
+def find(folder: str | Path) -> list[Path]:
+    """The ENV_evaluations.csv files in a folder, by env."""
+    return sorted(Path(folder).glob(f"*{SUFFIX}"))
+
+
+def from_db(db: ResultsDB, env: str, include_unfinished: bool = True) -> list[Evaluation]:
+    """Every evaluation of an env in a results store, sorted by key. Two runs of one algorithm and
+    seed (budgets of 100k and 1M) are one seed, not two: where both evaluated a step, the run with
+    the larger budget gives the row (it is the one a study goes on with)."""
+    rows: dict[tuple, Evaluation] = {}
+    runs = sorted(db.runs(env=env), key=lambda r: (r["steps"], r["id"]))
+    for run in runs:
+        if run["status"] != "finished" and not include_unfinished:
+            continue
+        commit = json.loads(run["versions"] or "{}").get("commit", "unknown")
+        for e in db.evals(run["id"]):
+            row = Evaluation(
+                run["algo"],
+                int(run["seed"]),
+                int(e["step"]),
+                float(e["mean"]),
+                float(e["std"]),
+                tuple(json.loads(e["returns"])),
+                commit,
+            )
+            rows[row.key] = row
+    return [rows[k] for k in sorted(rows)]
+
+
+def read(path: str | Path) -> list[Evaluation]:
+    path = Path(path)
+    try:
+        with open(path, newline="") as f:
+            reader = csv.DictReader(f)
+            missing = [name for name in FIELDS if name not in (reader.fieldnames or [])]
+            if missing:
+                raise EvaluationsError(f"{path}: not an evaluations CSV (no column {', '.join(missing)})")
+            rows = [
+                Evaluation(
+                    r["algo"],
+                    int(r["seed"]),
+                    int(r["step"]),
+                    float(r["mean_return"]),
+                    float(r["std_return"]),
+                    tuple(float(x) for x in r["returns"].split()),
+                    r["commit"],
+                )
+                for r in reader
+            ]
+    except OSError as exc:
+        raise EvaluationsError(f"{path}: {exc.strerror or exc}") from None
+    except ValueError as exc:  # a number that is not one
+        raise EvaluationsError(f"{path}: line {reader.line_num}: {exc}") from None
+    return sorted(rows, key=lambda r: r.key)
+
+
+def write(path: str | Path, rows: Iterable[Evaluation]) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f, lineterminator="\n")  # \n: the file lives in git
+        writer.writerow(FIELDS)
+        writer.writerows(_cells(r) for r in sorted(rows, key=lambda r: r.key))
+
+
+def _cells(row: Evaluation) -> tuple[str, ...]:
+    """One row as written; repr keeps mean and std exact."""
+    returns = " ".join(f"{x:.3f}" for x in row.returns)
+    return row.algo, str(row.seed), str(row.step), repr(row.mean), repr(row.std), returns, row.commit
+
+
+def export(db: ResultsDB, folder: str | Path, env: str, include_unfinished: bool = True) -> Export:
+    """Write (or update) FOLDER/ENV_evaluations.csv from a results store, merging with its rows."""
+    path = csv_path(folder, env)
+    old = {r.key: r for r in read(path)} if path.exists() else {}
+    new = {r.key: r for r in from_db(db, env, include_unfinished)}
+    changed = sum(1 for k, r in new.items() if k in old and _cells(old[k]) != _cells(r))
+    merged = old | new
+    write(path, merged.values())
+    return Export(path, len(merged), len(new.keys() - old.keys()), changed, len(old.keys() - new.keys()))
