@@ -415,6 +415,10 @@ def results_export(
 
 @app.command()
 def plot(
+    run_dirs: Annotated[
+        list[Path] | None,
+        typer.Argument(help="With --diagnostics: bsn run directories to draw.", metavar="RUN_DIRS"),
+    ] = None,
     workspace: Annotated[Path, typer.Option(help="Workspace with results.db.")] = Path("workspace"),
     env: Annotated[list[str] | None, typer.Option(help="Envs to plot (default: all there are).")] = None,
     out_dir: Annotated[
@@ -430,15 +434,33 @@ def plot(
     reference: Annotated[
         str, typer.Option(help="The algorithm label every other is compared with (difference, P(better)).")
     ] = "sac",
+    diagnostics: Annotated[
+        bool,
+        typer.Option(
+            "--diagnostics",
+            help="Draw each tactic's entropy and temperature against steps (ENV_tactics.png): of RUN_DIRS "
+            "alone, or of the workspace's bsn runs beside its curves.",
+        ),
+    ] = False,
 ) -> None:
     """Learning curves (mean and 95% bootstrap CI over seeds; every seed in ENV_seeds.png) and tables of
     returns and of each algorithm against --reference, per env; from results.db or from the CSVs
     `bsn results export` writes."""
+    from bsn.runs.run_dir import RunError
+    from bsn.study import diagnostics as tactics
     from bsn.study.evaluations import EvaluationsError, find
     from bsn.study.report import load_csv, load_curves
     from bsn.study.results import ResultsDB, ResultsError
 
+    if run_dirs:
+        if not diagnostics:
+            raise _fail("run directories are drawn with --diagnostics")
+        with _user_errors(tactics.DiagnosticsError, RunError, OSError):
+            _draw_tactics_of(run_dirs, out_dir or workspace / "plots")
+        return
     if csv or from_dir:
+        if diagnostics:
+            raise _fail("--diagnostics draws run directories (give RUN_DIRS) or a workspace's runs, not CSVs")
         with _user_errors(EvaluationsError, OSError):
             sources = [*(csv or []), *(find(from_dir) if from_dir else [])]
             if not sources:
@@ -448,7 +470,7 @@ def plot(
                 if not env or curves.env in env:
                     _draw_env(curves, out_dir or path.parent, reference)
         return
-    with _user_errors(ResultsError, OSError):
+    with _user_errors(ResultsError, RunError, OSError):
         db = ResultsDB.open_existing(workspace)
         target = out_dir or workspace / "plots"
         for name in env or sorted({r["env"] for r in db.runs()}):
@@ -457,6 +479,18 @@ def plot(
                 err.print(f"{name}: no evaluations yet")
                 continue
             _draw_env(curves, target, reference)
+            if diagnostics and not (found := tactics.workspace_runs(db, name)):
+                err.print(f"{name}: no bsn run directory with per-tactic metrics here")
+            elif diagnostics:
+                out.print(f"wrote {tactics.plot_tactics(found, target / f'{name}_tactics.png', name)}")
+
+
+def _draw_tactics_of(run_dirs: list[Path], target: Path) -> None:
+    """ENV_tactics.png per env of the runs given."""
+    from bsn.study import diagnostics as tactics
+
+    for name, found in sorted(tactics.by_env(run_dirs).items()):
+        out.print(f"wrote {tactics.plot_tactics(found, target / f'{name}_tactics.png', name)}")
 
 
 def _draw_env(curves, target: Path, reference: str) -> None:

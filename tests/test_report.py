@@ -1,13 +1,18 @@
-"""The report: comparison statistics, the evaluations CSV and its round trip."""
+"""The report: comparison statistics, the evaluations CSV and its round trip, per-tactic diagnostics."""
+
+import math
 
 import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from bsn.runs.run_dir import CsvLog, RunDir
 from bsn.study import evaluations
+from bsn.study.diagnostics import by_env, plot_tactics, tactic_curves
 from bsn.study.report import Curves, comparison_table, load_csv, load_curves, report, table
 from bsn.study.results import ResultsDB
 from bsn.study.stats import compare, probability_of_improvement
+from bsn.training.update import metric_names
 from bsn_cli.main import app
 
 # -- statistics, against values worked out by hand ------------------------------------------
@@ -190,3 +195,65 @@ def test_cli_export_then_plot_from_the_csv_alone(tmp_path):
     assert "against" not in (tmp_path / "o" / "E.md").read_text()
     empty = runner.invoke(app, ["plot", "--from", str(tmp_path / "o")])
     assert empty.exit_code == 1 and "no *_evaluations.csv" in empty.stderr
+
+
+# -- per-tactic diagnostics -----------------------------------------------------------------
+
+
+def _bsn_run(path, seed, tactics=("hip", "knee")):
+    """A run directory with the trainer's metric columns: empty before updates start, as it writes them."""
+    files = RunDir(path)
+    path.mkdir(parents=True)
+    files.write_config({"spec": {"name": "tiny", "robot": {"env": "Hopper-v5"}}, "seed": seed})
+    log = CsvLog(files.metrics_file)
+    fields = ["step", "episodes", "updates", "charts/episode_return", *metric_names(list(tactics), False)]
+    log.write({"step": 250, "episodes": 3, "updates": 0}, fields)
+    for step in (500, 750, 1000):
+        values = {f"tactic/{t}/entropy": step / 1000 + i for i, t in enumerate(tactics)}
+        values |= {f"tactic/{t}/alpha": 1000 / step for t in tactics}
+        log.write({"step": step, "episodes": 5, "updates": step - 250, **values})
+    return path
+
+
+def test_tactic_curves_read_each_tactic_from_metrics_csv(tmp_path):
+    curves = tactic_curves(_bsn_run(tmp_path / "run", seed=3))
+    assert curves.label == "tiny seed 3" and list(curves.entropy) == ["hip", "knee"]
+    assert curves.steps.tolist() == [250, 500, 750, 1000]
+    assert math.isnan(curves.entropy["hip"][0]) and curves.entropy["knee"][1:].tolist() == [1.5, 1.75, 2.0]
+    assert curves.alpha["hip"][1:].tolist() == [2.0, 1000 / 750, 1.0]
+    (tmp_path / "sb3").mkdir()
+    assert tactic_curves(tmp_path / "sb3") is None  # an SB3 run has no metrics.csv
+    written = plot_tactics([curves, curves], tmp_path / "t.png", "Hopper-v5")
+    assert written.stat().st_size > 5000
+    twins = by_env([tmp_path / "run", _bsn_run(tmp_path / "again", seed=3), _bsn_run(tmp_path / "other", seed=4)])
+    assert [c.label for c in twins["Hopper-v5"]] == ["tiny seed 3 (run)", "tiny seed 3 (again)", "tiny seed 4"]
+
+
+def test_cli_diagnostics_of_run_dirs_and_of_a_workspace(tmp_path):
+    runner = CliRunner()
+    runs = [_bsn_run(tmp_path / f"seed{s}", seed=s) for s in (0, 1)]
+    drawn = runner.invoke(app, ["plot", "--diagnostics", *map(str, runs), "--out-dir", str(tmp_path / "d")])
+    assert drawn.exit_code == 0, drawn.output
+    assert (tmp_path / "d" / "Hopper-v5_tactics.png").stat().st_size > 5000
+    (tmp_path / "sb3").mkdir()
+    refused = runner.invoke(app, ["plot", "--diagnostics", str(tmp_path / "sb3")])
+    assert refused.exit_code == 1 and "no per-tactic metrics" in refused.stderr
+    assert runner.invoke(app, ["plot", str(runs[0])]).exit_code == 1  # run dirs without --diagnostics
+
+    db = ResultsDB(tmp_path / "ws" / "results.db")
+    for seed, run_dir in enumerate(runs):
+        rid = db.upsert_run(
+            f"Hopper-v5/bsac/seed{seed}/1000",
+            env="Hopper-v5",
+            algo="bsac",
+            seed=seed,
+            steps=1000,
+            config={},
+            versions={},
+            status="finished",
+            run_dir=str(run_dir),
+        )
+        db.add_eval(rid, 1000, [1.0, 2.0])
+    ws = runner.invoke(app, ["plot", "--workspace", str(tmp_path / "ws"), "--diagnostics"])
+    assert ws.exit_code == 0, ws.output
+    assert (tmp_path / "ws" / "plots" / "Hopper-v5_tactics.png").stat().st_size > 5000
