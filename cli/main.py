@@ -365,7 +365,7 @@ def runs(
 
     with _user_errors(ResultsError):
         db = ResultsDB.open_existing(workspace)
-    table = Table("env", "algo", "seed", "steps", "status", "evals", "last step", "last return", "wall (min)", "commit")
+    table = Table("env", "algo", "seed", "steps", "status", "evals", "last step", "last return", "wall (min)")
     for run in db.runs(env=env, algo=algo, status=status):
         evals = db.evals(run["id"])
         last = evals[-1] if evals else None
@@ -379,7 +379,6 @@ def runs(
             str(last["step"]) if last else "-",
             f"{last['mean']:.1f}" if last else "-",
             f"{run['wall_s'] / 60:.1f}" if run["wall_s"] else "-",
-            json.loads(run["versions"] or "{}").get("commit", "unknown"),
         )
     out.print(table)
 
