@@ -3,7 +3,7 @@
 import pytest
 from typer.testing import CliRunner
 
-from bsn.runs.run_dir import read_csv
+from bsn.runs.run_dir import read_csv, source_commit
 from bsn.study.compare import CompareError, compare, parse_algos
 from bsn.study.results import ResultsDB
 from bsn_cli.main import app
@@ -100,6 +100,15 @@ def test_cli_compare_runs_and_plot(write_spec, tmp_path):
     assert (ws / "plots" / "Hopper-v5.png").stat().st_size > 5000 and (ws / "plots" / "Hopper-v5.svg").exists()
     assert (ws / "plots" / "Hopper-v5_seeds.png").stat().st_size > 5000
     assert "| bsac | 2 |" in (ws / "plots" / "Hopper-v5.md").read_text()
+    # The record for git: every evaluation with the commit that ran it, and the same report from it alone.
+    exported = runner.invoke(app, ["results", "export", "--workspace", str(ws), "--out", str(tmp_path / "docs")])
+    assert exported.exit_code == 0, exported.output
+    rows = read_csv(tmp_path / "docs" / "Hopper-v5_evaluations.csv")
+    assert len(rows) == 8 and {r["commit"] for r in rows} == {source_commit()}  # 2 algos x 2 seeds x 2 evals
+    assert all(len(r["returns"].split()) == 1 for r in rows)
+    redrawn = runner.invoke(app, ["plot", "--from", str(tmp_path / "docs")])
+    assert redrawn.exit_code == 0, redrawn.output
+    assert (tmp_path / "docs" / "Hopper-v5.md").read_text() == (ws / "plots" / "Hopper-v5.md").read_text()
 
 
 def test_ray_local_instance(write_spec, tmp_path):
