@@ -383,33 +383,123 @@ def runs(
     out.print(table)
 
 
-@app.command()
-def plot(
+results_app = typer.Typer(help="A study's evaluations as CSV files to keep in git.", no_args_is_help=True)
+app.add_typer(results_app, name="results")
+
+
+@results_app.command("export")
+def results_export(
     workspace: Annotated[Path, typer.Option(help="Workspace with results.db.")] = Path("workspace"),
-    env: Annotated[list[str] | None, typer.Option(help="Envs to plot (default: all in the store).")] = None,
-    out_dir: Annotated[Path | None, typer.Option(help="Where to write (default: WORKSPACE/plots).")] = None,
+    out_dir: Annotated[Path, typer.Option("--out", help="Folder of the ENV_evaluations.csv files.")] = Path(
+        "docs/results"
+    ),
+    env: Annotated[list[str] | None, typer.Option(help="Envs to export (default: all in the store).")] = None,
     finished_only: Annotated[bool, typer.Option(help="Leave out runs still running or interrupted.")] = False,
 ) -> None:
-    """Learning curves (mean and 95% bootstrap CI over seeds; every seed in ENV_seeds.png) and a
-    table of returns, per env."""
-    from bsn.study.report import load_curves, plot_seeds, table
-    from bsn.study.report import plot as plot_curves
+    """Write every evaluation of a workspace to OUT/ENV_evaluations.csv, one row per (algo, seed, step);
+    rows already in the file that the workspace no longer has are kept."""
+    from bsn.study.evaluations import EvaluationsError, export
     from bsn.study.results import ResultsDB, ResultsError
 
-    with _user_errors(ResultsError):
+    with _user_errors(ResultsError, EvaluationsError, OSError):
         db = ResultsDB.open_existing(workspace)
-    envs = env or sorted({r["env"] for r in db.runs()})
-    target = out_dir or workspace / "plots"
-    for name in envs:
-        curves = load_curves(db, name, include_unfinished=not finished_only)
-        if not curves.steps:
-            err.print(f"{name}: no evaluations yet")
-            continue
-        written = [*plot_curves(curves, target / f"{name}"), plot_seeds(curves, target / f"{name}")]
-        text = table(curves)
-        (target / f"{name}.md").write_text(text)
-        out.print(text, markup=False)
-        out.print("wrote " + ", ".join(str(p) for p in [*written, target / f"{name}.md"]))
+        for name in env or sorted({r["env"] for r in db.runs()}):
+            done = export(db, out_dir, name, include_unfinished=not finished_only)
+            out.print(
+                f"{done.path}: {done.rows} rows ({done.added} new, {done.changed} changed, "
+                f"{done.kept} kept from the file)",
+                soft_wrap=True,
+            )
+
+
+@app.command()
+def plot(
+    run_dirs: Annotated[
+        list[Path] | None,
+        typer.Argument(help="With --diagnostics: bsn run directories to draw.", metavar="RUN_DIRS"),
+    ] = None,
+    workspace: Annotated[Path, typer.Option(help="Workspace with results.db.")] = Path("workspace"),
+    env: Annotated[list[str] | None, typer.Option(help="Envs to plot (default: all there are).")] = None,
+    out_dir: Annotated[
+        Path | None, typer.Option(help="Where to write (default: WORKSPACE/plots, or beside each CSV).")
+    ] = None,
+    finished_only: Annotated[bool, typer.Option(help="Leave out runs still running or interrupted.")] = False,
+    csv: Annotated[
+        list[Path] | None, typer.Option("--csv", help="Draw from this ENV_evaluations.csv instead of results.db.")
+    ] = None,
+    from_dir: Annotated[
+        Path | None, typer.Option("--from", help="Draw from every ENV_evaluations.csv in this folder.")
+    ] = None,
+    reference: Annotated[
+        str, typer.Option(help="The algorithm label every other is compared with (difference, P(better)).")
+    ] = "sac",
+    diagnostics: Annotated[
+        bool,
+        typer.Option(
+            "--diagnostics",
+            help="Draw each tactic's entropy and temperature against steps (ENV_tactics.png): of RUN_DIRS "
+            "alone, or of the workspace's bsn runs beside its curves.",
+        ),
+    ] = False,
+) -> None:
+    """Learning curves (mean and 95% bootstrap CI over seeds; every seed in ENV_seeds.png) and tables of
+    returns and of each algorithm against --reference, per env; from results.db or from the CSVs
+    `bsn results export` writes."""
+    from bsn.runs.run_dir import RunError
+    from bsn.study import diagnostics as tactics
+    from bsn.study.evaluations import EvaluationsError, find
+    from bsn.study.report import load_csv, load_curves
+    from bsn.study.results import ResultsDB, ResultsError
+
+    if run_dirs:
+        if not diagnostics:
+            raise _fail("run directories are drawn with --diagnostics")
+        with _user_errors(tactics.DiagnosticsError, RunError, OSError):
+            _draw_tactics_of(run_dirs, out_dir or workspace / "plots")
+        return
+    if csv or from_dir:
+        if diagnostics:
+            raise _fail("--diagnostics draws run directories (give RUN_DIRS) or a workspace's runs, not CSVs")
+        with _user_errors(EvaluationsError, OSError):
+            sources = [*(csv or []), *(find(from_dir) if from_dir else [])]
+            if not sources:
+                raise _fail(f"{from_dir}: no *_evaluations.csv here")
+            for path in sources:
+                curves = load_csv(path)
+                if not env or curves.env in env:
+                    _draw_env(curves, out_dir or path.parent, reference)
+        return
+    with _user_errors(ResultsError, RunError, OSError):
+        db = ResultsDB.open_existing(workspace)
+        target = out_dir or workspace / "plots"
+        for name in env or sorted({r["env"] for r in db.runs()}):
+            curves = load_curves(db, name, include_unfinished=not finished_only)
+            if not curves.steps:
+                err.print(f"{name}: no evaluations yet")
+                continue
+            _draw_env(curves, target, reference)
+            if diagnostics and not (found := tactics.workspace_runs(db, name)):
+                err.print(f"{name}: no bsn run directory with per-tactic metrics here")
+            elif diagnostics:
+                out.print(f"wrote {tactics.plot_tactics(found, target / f'{name}_tactics.png', name)}")
+
+
+def _draw_tactics_of(run_dirs: list[Path], target: Path) -> None:
+    """ENV_tactics.png per env of the runs given."""
+    from bsn.study import diagnostics as tactics
+
+    for name, found in sorted(tactics.by_env(run_dirs).items()):
+        out.print(f"wrote {tactics.plot_tactics(found, target / f'{name}_tactics.png', name)}")
+
+
+def _draw_env(curves, target: Path, reference: str) -> None:
+    from bsn.study.report import draw as draw_report
+
+    written, text = draw_report(curves, target, reference)
+    out.print(text, markup=False)
+    if reference not in curves.steps:
+        err.print(f"{curves.env}: no algorithm labelled {reference!r}, so no comparison table (--reference LABEL)")
+    out.print("wrote " + ", ".join(str(p) for p in written))
 
 
 @app.command()

@@ -1,0 +1,259 @@
+"""The report: comparison statistics, the evaluations CSV and its round trip, per-tactic diagnostics."""
+
+import math
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from bsn.runs.run_dir import CsvLog, RunDir
+from bsn.study import evaluations
+from bsn.study.diagnostics import by_env, plot_tactics, tactic_curves
+from bsn.study.report import Curves, comparison_table, load_csv, load_curves, report, table
+from bsn.study.results import ResultsDB
+from bsn.study.stats import compare, probability_of_improvement
+from bsn.training.update import metric_names
+from bsn_cli.main import app
+
+# -- statistics, against values worked out by hand ------------------------------------------
+
+
+def test_probability_of_improvement_counts_ties_as_half():
+    assert probability_of_improvement([1, 2, 3], [2, 2, 2]) == pytest.approx((0 + 0.5 + 1) / 3)
+    assert probability_of_improvement([3, 4], [1, 2]) == 1.0
+    assert probability_of_improvement([1, 2], [3, 4]) == 0.0
+    assert probability_of_improvement([1], [1]) == 0.5
+    assert probability_of_improvement([1, 5], [2, 3, 4]) == pytest.approx(3 / 6)  # 5 beats all three, 1 none
+
+
+def test_comparison_bootstraps_the_seeds_of_each_algorithm_independently():
+    # x's resampled mean is 0, 5 or 10 with probabilities 1/4, 1/2, 1/4; y has one seed. Both ends
+    # hold far more than 2.5% of the resamples, so the 95% intervals reach them exactly.
+    c = compare([0.0, 10.0], [0.0])
+    assert c.difference == 5.0 and c.difference_ci == (0.0, 10.0)
+    # P(X > 0) of a resample: 1/2 (both seeds 0: ties), 3/4 or 1.
+    assert c.improvement == 0.75 and c.improvement_ci == (0.5, 1.0)
+    flipped = compare([0.0], [0.0, 10.0])  # the reference's seeds are resampled too
+    assert flipped.difference == -5.0 and flipped.difference_ci == (-10.0, 0.0)
+    assert flipped.improvement == 0.25 and flipped.improvement_ci == (0.0, 0.5)
+    same = compare([5.0, 5.0, 5.0], [2.0, 2.0])
+    assert same.difference_ci == (3.0, 3.0) and same.improvement_ci == (1.0, 1.0)
+    assert compare([1.0, 4.0, 2.0], [3.0, 0.0]) == compare([1.0, 4.0, 2.0], [3.0, 0.0])  # fixed RNG seed
+
+
+def _curves():
+    steps = np.array([90_000, 100_000])  # both in the last 20% of 100k
+    sac = np.array([[100.0, 100.0], [210.0, 210.0]])  # [seeds, steps]
+    bsac = np.array([[150.0, 250.0], [130.0, 150.0]])
+    return Curves("E", {"sac": steps, "bsac": steps}, {"sac": sac, "bsac": bsac})
+
+
+def test_comparison_table_at_the_final_step_and_over_the_last_20_percent():
+    text = comparison_table(_curves())
+    lines = text.splitlines()
+    assert lines[0].startswith("| E against sac (2 seeds) | seeds | 100,000 steps: mean - sac [95% CI] |")
+    assert "average of (80,000, 100,000]: P(better than sac) [95% CI]" in lines[0]
+    # Final: bsac [250, 150] against sac [100, 210]: 200 - 155 = +45; 3 of 4 pairs better. The CI of
+    # the difference runs from both bsac seeds at 150 against both sac seeds at 210 (-60) to 250
+    # against 100 (+150); each end has probability 1/16 > 2.5%.
+    # Last 20%: bsac [200, 140] against [100, 210]: +15, 2 of 4 pairs, CI -70 .. +100.
+    assert lines[2] == "| bsac | 2 | +45 [-60, +150] | 0.75 [0.00, 1.00] | +15 [-70, +100] | 0.50 [0.00, 1.00] |"
+    assert len([line for line in lines if line.startswith("| sac")]) == 0  # no row for the reference itself
+    assert comparison_table(_curves(), reference="sb3-sac") == ""  # no such algorithm: no table
+    bsac_as_reference = comparison_table(_curves(), reference="bsac").splitlines()[2]
+    assert bsac_as_reference.startswith("| sac | 2 | -45 [-150, +60] | 0.25 [0.00, 1.00] |")
+    assert report(_curves()) == table(_curves()) + "\n" + text
+
+
+def test_cli_plot_writes_the_comparison_and_says_when_the_reference_is_missing(tmp_path):
+    db = ResultsDB(tmp_path / "results.db")
+    for algo, base in (("sac", 100.0), ("bsac", 50.0)):
+        for seed in range(2):
+            rid = db.upsert_run(
+                f"E/{algo}/{seed}", env="E", algo=algo, seed=seed, steps=20, config={}, versions={}, status="finished"
+            )
+            for step in (10, 20):
+                db.add_eval(rid, step, [base + seed + step])
+    runner = CliRunner()
+    drawn = runner.invoke(app, ["plot", "--workspace", str(tmp_path)])
+    assert drawn.exit_code == 0, drawn.output
+    assert "| bsac | 2 | -50 [-51, -49] | 0.00 [0.00, 0.00] |" in (tmp_path / "plots" / "E.md").read_text()
+    other = runner.invoke(app, ["plot", "--workspace", str(tmp_path), "--reference", "x"])
+    assert other.exit_code == 0 and "no algorithm labelled 'x'" in other.stderr
+    assert "against" not in (tmp_path / "plots" / "E.md").read_text()
+
+
+# -- the evaluations CSV --------------------------------------------------------------------
+
+
+def _store(path, runs, commit="abc1234"):
+    """A results store with runs {(algo, seed, budget): {step: [returns]}}."""
+    db = ResultsDB(path)
+    for (algo, seed, budget), evals in runs.items():
+        rid = db.upsert_run(
+            f"E/{algo}/seed{seed}/{budget}",
+            env="E",
+            algo=algo,
+            seed=seed,
+            steps=budget,
+            config={},
+            versions={"python": "3.11", "commit": commit},
+            status="finished",
+        )
+        for step, returns in evals.items():
+            db.add_eval(rid, step, returns)
+    return db
+
+
+def _study(seeds=(0, 1, 2), budget=100_000, algos=("sac", "bsac", "sb3-td3")):
+    rng = np.random.default_rng(1)
+    return {
+        (algo, seed, budget): {
+            step: list(rng.normal(step / 100 + 10 * k, 50, size=3)) for step in range(20_000, budget + 1, 20_000)
+        }
+        for k, algo in enumerate(algos)
+        for seed in seeds
+    }
+
+
+def test_csv_round_trip_gives_the_tables_results_db_gives(tmp_path):
+    db = _store(tmp_path / "results.db", _study())
+    done = evaluations.export(db, tmp_path / "docs", "E")
+    assert done.path == tmp_path / "docs" / "E_evaluations.csv"
+    assert (done.rows, done.added, done.changed, done.kept) == (45, 45, 0, 0)  # 3 algos x 3 seeds x 5
+    lines = done.path.read_text().splitlines()
+    assert lines[0] == "algo,seed,step,mean_return,std_return,returns,commit"
+    assert lines[1].startswith("bsac,0,20000,") and lines[1].endswith(",abc1234")
+    assert len(lines[1].split(",")[5].split()) == 3  # every episode's return
+    from_db, from_csv = load_curves(db, "E"), load_csv(done.path)
+    assert from_csv.env == "E"
+    assert table(from_csv) == table(from_db) and report(from_csv) == report(from_db)
+    assert "| bsac | 3 |" in comparison_table(from_csv)
+    again = evaluations.export(db, tmp_path / "docs", "E")
+    assert (again.added, again.changed, again.kept) == (0, 0, 0) and done.path.read_text() == "\n".join(lines) + "\n"
+
+
+def test_a_later_export_keeps_the_rows_of_runs_no_longer_in_the_workspace(tmp_path):
+    first = _store(tmp_path / "a.db", _study(seeds=(0, 1)), commit="aaaaaaa")
+    evaluations.export(first, tmp_path, "E")
+    # A new workspace: seed 2 only, and seed 1 of sac again with one evaluation that differs.
+    later_runs = _study(seeds=(2,))
+    later_runs[("sac", 1, 100_000)] = {40_000: [1.0, 2.0, 3.0]}
+    later = _store(tmp_path / "b.db", later_runs, commit="bbbbbbb")
+    done = evaluations.export(later, tmp_path, "E")
+    assert (done.added, done.changed, done.kept) == (15, 1, 29)  # 30 old rows, one replaced
+    rows = {r.key: r for r in evaluations.read(done.path)}
+    assert len(rows) == done.rows == 45
+    assert rows[("sac", 1, 40_000)].mean == 2.0 and rows[("sac", 1, 40_000)].commit == "bbbbbbb"
+    assert rows[("sac", 1, 60_000)].commit == "aaaaaaa" and rows[("bsac", 2, 20_000)].commit == "bbbbbbb"
+    assert load_csv(done.path).returns["sac"].shape == (3, 5)
+
+
+def test_one_seed_run_at_two_budgets_is_one_seed(tmp_path):
+    runs = {
+        ("sac", 0, 20_000): {10_000: [1.0], 20_000: [2.0]},
+        ("sac", 0, 30_000): {10_000: [5.0], 20_000: [6.0], 30_000: [7.0]},
+    }
+    curves = load_curves(_store(tmp_path / "r.db", runs), "E")
+    assert curves.returns["sac"].tolist() == [[5.0, 6.0, 7.0]]  # the longer run gives the rows
+
+
+def test_runs_recorded_before_commits_were_say_unknown(tmp_path):
+    db = ResultsDB(tmp_path / "r.db")
+    rid = db.upsert_run("E/a/seed0/10", env="E", algo="a", seed=0, steps=10, config={}, versions={}, status="finished")
+    db.add_eval(rid, 10, [1.0])
+    assert [r.commit for r in evaluations.from_db(db, "E")] == ["unknown"]
+
+
+def test_a_csv_without_the_columns_is_refused(tmp_path):
+    path = tmp_path / "E_evaluations.csv"
+    path.write_text("step,mean_return\n1,2\n")
+    with pytest.raises(evaluations.EvaluationsError, match="no column algo, seed"):
+        evaluations.read(path)
+
+
+def test_cli_export_then_plot_from_the_csv_alone(tmp_path):
+    ws = tmp_path / "ws"
+    _store(ws / "results.db", _study())
+    runner = CliRunner()
+    exported = runner.invoke(app, ["results", "export", "--workspace", str(ws), "--out", str(tmp_path / "docs")])
+    assert exported.exit_code == 0, exported.output
+    assert "E_evaluations.csv: 45 rows (45 new, 0 changed, 0 kept from the file)" in exported.stdout
+    from_db = runner.invoke(app, ["plot", "--workspace", str(ws)])
+    assert from_db.exit_code == 0, from_db.output
+    from_csv = runner.invoke(app, ["plot", "--from", str(tmp_path / "docs"), "--workspace", str(tmp_path / "none")])
+    assert from_csv.exit_code == 0, from_csv.output
+    docs = tmp_path / "docs"
+    assert (docs / "E.md").read_text() == (ws / "plots" / "E.md").read_text()
+    assert "| E against sac (3 seeds) |" in (docs / "E.md").read_text()
+    for name in ("E.png", "E.svg", "E_seeds.png"):
+        assert (docs / name).stat().st_size > 5000
+    other = runner.invoke(
+        app, ["plot", "--csv", str(docs / "E_evaluations.csv"), "--out-dir", str(tmp_path / "o"), "--reference", "x"]
+    )
+    assert other.exit_code == 0 and "no algorithm labelled 'x'" in other.stderr
+    assert "against" not in (tmp_path / "o" / "E.md").read_text()
+    empty = runner.invoke(app, ["plot", "--from", str(tmp_path / "o")])
+    assert empty.exit_code == 1 and "no *_evaluations.csv" in empty.stderr
+
+
+# -- per-tactic diagnostics -----------------------------------------------------------------
+
+
+def _bsn_run(path, seed, tactics=("hip", "knee")):
+    """A run directory with the trainer's metric columns: empty before updates start, as it writes them."""
+    files = RunDir(path)
+    path.mkdir(parents=True)
+    files.write_config({"spec": {"name": "tiny", "robot": {"env": "Hopper-v5"}}, "seed": seed})
+    log = CsvLog(files.metrics_file)
+    fields = ["step", "episodes", "updates", "charts/episode_return", *metric_names(list(tactics), False)]
+    log.write({"step": 250, "episodes": 3, "updates": 0}, fields)
+    for step in (500, 750, 1000):
+        values = {f"tactic/{t}/entropy": step / 1000 + i for i, t in enumerate(tactics)}
+        values |= {f"tactic/{t}/alpha": 1000 / step for t in tactics}
+        log.write({"step": step, "episodes": 5, "updates": step - 250, **values})
+    return path
+
+
+def test_tactic_curves_read_each_tactic_from_metrics_csv(tmp_path):
+    curves = tactic_curves(_bsn_run(tmp_path / "run", seed=3))
+    assert curves.label == "tiny seed 3" and list(curves.entropy) == ["hip", "knee"]
+    assert curves.steps.tolist() == [250, 500, 750, 1000]
+    assert math.isnan(curves.entropy["hip"][0]) and curves.entropy["knee"][1:].tolist() == [1.5, 1.75, 2.0]
+    assert curves.alpha["hip"][1:].tolist() == [2.0, 1000 / 750, 1.0]
+    (tmp_path / "sb3").mkdir()
+    assert tactic_curves(tmp_path / "sb3") is None  # an SB3 run has no metrics.csv
+    written = plot_tactics([curves, curves], tmp_path / "t.png", "Hopper-v5")
+    assert written.stat().st_size > 5000
+    twins = by_env([tmp_path / "run", _bsn_run(tmp_path / "again", seed=3), _bsn_run(tmp_path / "other", seed=4)])
+    assert [c.label for c in twins["Hopper-v5"]] == ["tiny seed 3 (run)", "tiny seed 3 (again)", "tiny seed 4"]
+
+
+def test_cli_diagnostics_of_run_dirs_and_of_a_workspace(tmp_path):
+    runner = CliRunner()
+    runs = [_bsn_run(tmp_path / f"seed{s}", seed=s) for s in (0, 1)]
+    drawn = runner.invoke(app, ["plot", "--diagnostics", *map(str, runs), "--out-dir", str(tmp_path / "d")])
+    assert drawn.exit_code == 0, drawn.output
+    assert (tmp_path / "d" / "Hopper-v5_tactics.png").stat().st_size > 5000
+    (tmp_path / "sb3").mkdir()
+    refused = runner.invoke(app, ["plot", "--diagnostics", str(tmp_path / "sb3")])
+    assert refused.exit_code == 1 and "no per-tactic metrics" in refused.stderr
+    assert runner.invoke(app, ["plot", str(runs[0])]).exit_code == 1  # run dirs without --diagnostics
+
+    db = ResultsDB(tmp_path / "ws" / "results.db")
+    for seed, run_dir in enumerate(runs):
+        rid = db.upsert_run(
+            f"Hopper-v5/bsac/seed{seed}/1000",
+            env="Hopper-v5",
+            algo="bsac",
+            seed=seed,
+            steps=1000,
+            config={},
+            versions={},
+            status="finished",
+            run_dir=str(run_dir),
+        )
+        db.add_eval(rid, 1000, [1.0, 2.0])
+    ws = runner.invoke(app, ["plot", "--workspace", str(tmp_path / "ws"), "--diagnostics"])
+    assert ws.exit_code == 0, ws.output
+    assert (tmp_path / "ws" / "plots" / "Hopper-v5_tactics.png").stat().st_size > 5000
