@@ -11,8 +11,8 @@ from __future__ import annotations
 import shutil
 import subprocess
 
-from bsn.policy.actor import FactorizedActor, build_actor
 from bsn.graph.strategy import StrategyGraph
+from bsn.policy.actor import FactorizedActor, build_actor
 from bsn.spec.models import Spec
 
 _ACTIVATION = {

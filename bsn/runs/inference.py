@@ -7,10 +7,10 @@ from pathlib import Path
 
 import torch
 
-from bsn.runs import checkpoint
-from bsn.policy.actor import DeterministicPolicy, FactorizedActor, build_actor
-from bsn.graph.strategy import StrategyGraph
 from bsn.graph.resolve import resolve
+from bsn.graph.strategy import StrategyGraph
+from bsn.policy.actor import DeterministicPolicy, FactorizedActor, build_actor
+from bsn.runs import checkpoint
 from bsn.runs.run_dir import RunDir, RunError
 from bsn.spec.models import Spec
 
