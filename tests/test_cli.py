@@ -9,7 +9,9 @@ runner = CliRunner()
 
 
 def test_validate_all_shipped_specs():
-    result = runner.invoke(app, ["validate", *map(str, sorted(SPECS.glob("*.yaml")))])
+    shipped = sorted(SPECS.glob("*.yaml")) + sorted(SPECS.glob("ablations/*.yaml"))
+    assert len(shipped) >= 15
+    result = runner.invoke(app, ["validate", *map(str, shipped)])
     assert result.exit_code == 0, result.output
     assert "ok" in result.stdout and "levels: abdomen | right_leg, left_leg, right_arm, left_arm" in result.stdout
 
