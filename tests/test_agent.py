@@ -242,9 +242,9 @@ def test_compiled_and_eager_runs_resume_each_other():
 
 
 def test_a_failed_compilation_falls_back_to_the_eager_update(monkeypatch):
-    from bsn.training import update as compiled_update
+    from bsn.training import update as updates
 
-    monkeypatch.setattr(compiled_update, "compiled", broken_toolchain)
+    monkeypatch.setattr(updates, "compiled", broken_toolchain)
     eager, compiled = make_agent("hopper_3p"), make_agent("hopper_3p", compile=True)
     compiled.load_state_dict(eager.state_dict())
     for batch in batches(2):
@@ -260,12 +260,12 @@ def test_a_graph_break_is_an_error_not_a_fallback(monkeypatch):
     """Only a failing compiler backend falls back; anything else dynamo raises is a bsn bug."""
     from torch._dynamo.exc import Unsupported
 
-    from bsn.training import update as compiled_update
+    from bsn.training import update as updates
 
     def graph_break(*args):
         raise Unsupported("a graph break in the update")
 
-    monkeypatch.setattr(compiled_update, "compiled", lambda device="cpu": graph_break)
+    monkeypatch.setattr(updates, "compiled", lambda device="cpu": graph_break)
     with pytest.raises(Unsupported):
         make_agent("hopper_3p", compile=True).update(batches(1)[0])
 

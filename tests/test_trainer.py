@@ -92,9 +92,9 @@ def test_interrupted_and_resumed_equals_straight_through(write_spec, tmp_path, m
 
 
 def test_a_failed_compilation_is_reported_and_training_goes_on_eagerly(write_spec, tmp_path, monkeypatch):
-    from bsn.training import update as compiled_update
+    from bsn.training import update as updates
 
-    monkeypatch.setattr(compiled_update, "compiled", broken_toolchain)
+    monkeypatch.setattr(updates, "compiled", broken_toolchain)
     messages = []
     fallback = run_tiny(write_spec, tmp_path, "fallback", overrides=["train.compile=true"], log=messages.append)
     eager = run_tiny(write_spec, tmp_path, "eager")
