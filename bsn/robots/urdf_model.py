@@ -1,7 +1,18 @@
-"""Read actuated joints and the link tree of a URDF with yourdfpy."""
+"""Read actuated joints and the link tree of a URDF with yourdfpy.
+
+URDF files from public robot collections are often not strictly valid XML (an undeclared
+`xacro:` prefix, a stray `&`, an unknown entity, text after the root). ROS's urdfdom,
+pybullet and MuJoCo read them all with TinyXML2, which does not check namespaces or
+entities, so bsn accepts what TinyXML2 accepts (MuJoCo's parser is the judge) and reads it
+with lxml's recovering parser, with a warning; what TinyXML2 refuses too (a mismatched or
+unclosed tag, a truncated file) is an error with lxml's line and message.
+"""
 
 from __future__ import annotations
 
+import io
+import re
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -10,39 +21,106 @@ from bsn.errors import RobotModelError
 from bsn.robots.model import Actuator, Body, RobotModel
 
 
+def _tinyxml_error(path: Path) -> str | None:
+    """MuJoCo's (TinyXML2's) XML error for the file, or None when it parses as XML."""
+    import mujoco
+
+    try:
+        mujoco.MjSpec.from_file(str(path))
+    except Exception as exc:
+        message = str(exc)
+        return message if "XML parse error" in message else None  # other errors are URDF content
+    return None
+
+
+def read_urdf_xml(path: str | Path):
+    """The URDF's root element (lxml). Raises RobotModelError naming the file; warns when the file
+    is not well-formed XML but is read the way ROS, pybullet and MuJoCo read it."""
+    from lxml import etree
+
+    path = Path(path)
+    if not path.is_file():
+        raise RobotModelError(f"{path}: URDF file not found")
+    try:
+        root = etree.parse(str(path), etree.XMLParser(resolve_entities=False, no_network=True)).getroot()
+    except (etree.XMLSyntaxError, OSError) as exc:  # OSError: bytes that do not fit the declared encoding
+        if _tinyxml_error(path) is not None:
+            raise RobotModelError(f"{path}: cannot load URDF: {exc}") from None
+        # Decoded here, so the declaration (whose encoding the bytes may not fit) goes.
+        data = re.sub(r"^\s*<\?xml[^>]*\?>", "", path.read_bytes().decode("utf-8", errors="replace").lstrip("\ufeff"))
+        parser = etree.XMLParser(recover=True, resolve_entities=False, no_network=True)
+        root = etree.fromstring(data.encode(), parser)
+        if root is None:
+            raise RobotModelError(f"{path}: cannot load URDF: {exc}") from None
+        recovered = f"{path}: not well-formed XML ({exc}); read as ROS, pybullet and MuJoCo read it"
+    else:
+        recovered = None
+    if root.tag != "robot":
+        raise RobotModelError(f"{path}: cannot load URDF: root element is <{root.tag}>, not <robot>")
+    unexpanded = _xacro_line(root)
+    if unexpanded is not None:
+        raise RobotModelError(
+            f"{path}: cannot load URDF: it is an unexpanded xacro file (line {unexpanded}); "
+            f"run `xacro {path.name} > robot.urdf` first"
+        )
+    if recovered:
+        _drop_unbound_prefixes(root)
+        warnings.warn(recovered, stacklevel=3)
+    return root
+
+
+def _xacro_line(root) -> int | None:
+    """The line of the first xacro macro, property or `${...}` expression, if any."""
+    for element in root.iter():
+        if not isinstance(element.tag, str):
+            continue
+        if "xacro" in element.tag or any("${" in v for v in element.attrib.values()):
+            return element.sourceline
+    return None
+
+
+def _drop_unbound_prefixes(root) -> None:
+    """Remove elements and attributes whose namespace prefix was never declared: a recovered tree
+    keeps them as 'prefix:name', which no URDF reader knows and lxml cannot write back."""
+    for element in list(root.iter()):
+        if isinstance(element.tag, str) and ":" in element.tag and element.getparent() is not None:
+            element.getparent().remove(element)
+            continue
+        for name in [n for n in element.attrib if ":" in n and not n.startswith("{")]:
+            del element.attrib[name]
+
+
+def actuated_joints(root) -> list[str]:
+    """Names of the actuated joints in file order: non-fixed, non-mimic, and when the file has
+    `<transmission>` elements, only the joints they drive."""
+    driven = {j.get("name") for t in root.iter("transmission") for j in t.findall("joint")}
+    return [
+        j.get("name")
+        for j in root.findall("joint")
+        if j.get("type") != "fixed" and j.find("mimic") is None and (not driven or j.get("name") in driven)
+    ]
+
+
 def load_urdf(path: str | Path) -> RobotModel:
-    """Actuators are the non-fixed, non-mimic joints, in file order; when the file has
-    `<transmission>` elements, only the joints they drive.
+    """Actuators are the actuated joints (`actuated_joints`), in file order.
 
     Bounds are the joint's position limits where given (URDF states no actuator range);
     continuous joints and joints without limits are unbounded.
     """
     import yourdfpy
-
-    path = Path(path)
-    if not path.is_file():
-        raise RobotModelError(f"{path}: URDF file not found")
     from lxml import etree
 
-    # yourdfpy falls back to a recovering parser on broken XML; parse strictly first
-    # so a malformed file is an error with its line, not a silently truncated robot.
+    path = Path(path)
+    root = read_urdf_xml(path)
     try:
-        root = etree.parse(str(path), etree.XMLParser(resolve_entities=False, no_network=True)).getroot()
-    except etree.XMLSyntaxError as exc:
-        raise RobotModelError(f"{path}: cannot load URDF: {exc}") from None
-    if root.tag != "robot":
-        raise RobotModelError(f"{path}: cannot load URDF: root element is <{root.tag}>, not <robot>")
-    try:
-        urdf = yourdfpy.URDF.load(str(path), build_scene_graph=False, load_meshes=False)
+        urdf = yourdfpy.URDF.load(io.BytesIO(etree.tostring(root)), build_scene_graph=False, load_meshes=False)
     except Exception as exc:  # lxml and yourdfpy raise many kinds
         raise RobotModelError(f"{path}: cannot load URDF: {exc}") from None
     robot = urdf.robot
-    # yourdfpy does not read <transmission>; take the driven joints from the XML ourselves.
-    driven = {j.get("name") for t in root.iter("transmission") for j in t.findall("joint")}
+    joints = {joint.name: joint for joint in robot.joints}
     actuators = []
-    for joint in robot.joints:
-        if joint.type == "fixed" or joint.mimic is not None or (driven and joint.name not in driven):
-            continue
+    for name in actuated_joints(root):
+        joint = joints[name]
         low, high = -np.inf, np.inf
         if joint.type != "continuous" and joint.limit is not None:
             if joint.limit.lower is not None and joint.limit.upper is not None:
