@@ -23,6 +23,7 @@ from pydantic import (
 )
 
 from bsn.errors import Problem, SpecError
+from bsn.spec.tasks import TASK_MODELS, TaskSpec, task_params
 from bsn.spec.yaml_source import SourceMap, load_yaml
 
 SCHEMA_URL_HINT = "bsn-spec.schema.json"
@@ -39,7 +40,8 @@ class _Strict(BaseModel):
 
 
 class RobotSource(_Strict):
-    """Exactly one of `env`, `mjcf` or `urdf`. Paths are relative to the spec file."""
+    """Exactly one of `env`, `mjcf` or `urdf`. Paths are relative to the spec file. An `mjcf` or
+    `urdf` robot trains with a `task` (bsn builds the environment from the model)."""
 
     env: str | None = Field(None, description="Gymnasium environment id, e.g. Hopper-v5.")
     kwargs: dict[str, Any] = Field(
@@ -49,6 +51,11 @@ class RobotSource(_Strict):
     )
     mjcf: str | None = Field(None, description="Path to a MuJoCo MJCF (XML) model.")
     urdf: str | None = Field(None, description="Path to a URDF model.")
+    task: TaskSpec | None = Field(
+        None,
+        description="What an mjcf or urdf robot learns, so it can be trained: 'walk' or 'reach', or a mapping "
+        "with `name` and the task's parameters, e.g. {name: walk, forward_weight: 2}.",
+    )
 
     @model_validator(mode="after")
     def _exactly_one(self) -> RobotSource:
@@ -59,6 +66,10 @@ class RobotSource(_Strict):
             )
         if self.kwargs and self.env is None:
             raise ValueError("'kwargs' only applies to 'env'")
+        if self.task is not None and self.env is not None:
+            raise ValueError("'task' applies to an mjcf or urdf robot; a Gymnasium env brings its own")
+        if isinstance(self.task, str):  # `task: walk` is the task with its defaults
+            self.task = task_params(self.task)
         return self
 
 
@@ -243,14 +254,14 @@ def _problems_from_validation(exc: ValidationError, source: SourceMap) -> list[P
             allowed = _allowed_keys(parent)
             if allowed:
                 message += f"; allowed here: {', '.join(allowed)}"
-            problems.append(source.problem(loc, message, key=True))
+            problems.append(source.problem(_without_tags(loc), message, key=True))
             continue
         if kind == "missing":
             problems.append(source.problem(loc[:-1], f"missing required key {loc[-1]!r}"))
             continue
         # Unions add the member tried to the location ("int", "literal['auto']"); drop it and
         # report the alternatives of one value together.
-        loc = tuple(p for p in loc if not (isinstance(p, str) and (p in _UNION_TAGS or "[" in p)))
+        loc = _without_tags(loc)
         message = message.removeprefix("Value error, ")
         if "input" in err and kind not in {"value_error"}:
             message += f" (got {err['input']!r})"
@@ -266,7 +277,12 @@ def _problems_from_validation(exc: ValidationError, source: SourceMap) -> list[P
     return list(merged.values())
 
 
-_UNION_TAGS = {"int", "str", "float", "bool"}
+# Union members pydantic adds to error locations: plain types, and the tags of `robot.task`.
+_UNION_TAGS = {"int", "str", "float", "bool", "by_name", *TASK_MODELS}
+
+
+def _without_tags(loc: tuple) -> tuple:
+    return tuple(p for p in loc if not (isinstance(p, str) and (p in _UNION_TAGS or "[" in p)))
 
 
 def _model_in(annotation: Any) -> type[BaseModel] | None:
@@ -285,6 +301,9 @@ def _allowed_keys(parent: tuple) -> list[str]:
     model: type[BaseModel] | None = Spec
     for part in parent:
         if isinstance(part, int):
+            continue
+        if part in TASK_MODELS and part not in model.model_fields:  # the tag of robot.task's member
+            model = TASK_MODELS[part]
             continue
         field = model.model_fields.get(part)
         model = _model_in(field.annotation) if field is not None else None

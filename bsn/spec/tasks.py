@@ -1,0 +1,141 @@
+"""Task parameters for robots given as model files: `robot: {urdf: a1.urdf, task: walk}`.
+
+A task turns an MJCF or URDF robot into a Gymnasium environment (`bsn.tasks` builds it
+with MuJoCo). These are only the spec-level settings and their defaults, so the spec
+layer stays free of MuJoCo; what each one does is implemented in bsn/tasks/walk.py and
+bsn/tasks/reach.py.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal
+
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, PositiveInt, Tag, model_validator
+
+TASK_NAMES = ("walk", "reach")
+
+
+class _TaskParams(BaseModel):
+    """Settings every task has: how the simulation steps, what an action costs, how episodes start."""
+
+    model_config = ConfigDict(extra="forbid", validate_default=True)
+
+    control_dt: float = Field(
+        0.02,
+        gt=0,
+        description="Seconds of simulated time per environment step; frame_skip is control_dt over the "
+        "MuJoCo timestep, rounded (at least 1).",
+    )
+    timestep: float | None = Field(
+        None, gt=0, description="MuJoCo timestep in seconds (default: the model's; 0.002 for a URDF)."
+    )
+    ctrl_cost_weight: float = Field(
+        0.1,
+        ge=0,
+        description="Weight of the control cost: the sum of squared actions, each scaled to [-1, 1] over its "
+        "actuator's control range.",
+    )
+    reset_noise: float = Field(
+        0.1, ge=0, description="Each joint angle starts uniformly within +-reset_noise of the start pose."
+    )
+    default_effort: float = Field(
+        10.0,
+        gt=0,
+        description="Peak torque (N m) or force (N) of the motor bsn adds to a joint that states no effort "
+        "limit (URDF <limit effort>, MJCF actuatorfrcrange). Only used when the model has no actuators.",
+    )
+    self_collision: bool = Field(
+        False,
+        description="URDF only: let the robot's links collide with each other (off by default, as in "
+        "pybullet and Gymnasium's Ant; parent and child links never collide). An MJCF keeps its own "
+        "contype/conaffinity.",
+    )
+
+
+class WalkTask(_TaskParams):
+    """Move the base forward (+x) while staying upright; modelled on Gymnasium's Ant-v5."""
+
+    name: Literal["walk"] = "walk"
+    forward_weight: float = Field(1.0, description="Reward per m/s of the base's forward (+x) velocity.")
+    healthy_reward: float = Field(1.0, description="Reward for every step the robot is healthy.")
+    healthy_z: tuple[float, float] | None = Field(
+        None,
+        description="Healthy range [low, high] of the base's height above the floor, in metres (default: "
+        "0.5 to 2 times the standing height, the base's height in the start pose).",
+    )
+    min_upright: float = Field(
+        0.0,
+        ge=-1,
+        le=1,
+        description="The robot has flipped over when the cosine of the base's tilt from its start "
+        "orientation falls below this (0: tilted more than 90 degrees).",
+    )
+    terminate_when_unhealthy: bool = Field(True, description="End the episode when the robot is not healthy.")
+    base: str | None = Field(
+        None,
+        description="The floating body (default: the root link of a URDF, the body with the free joint or "
+        "the top body of an MJCF). bsn gives it a free joint when it has none.",
+    )
+    max_episode_steps: PositiveInt = Field(1000, description="Steps before an episode is truncated.")
+
+    @model_validator(mode="after")
+    def _check(self) -> WalkTask:
+        if self.healthy_z is not None and not self.healthy_z[0] < self.healthy_z[1]:
+            raise ValueError(f"healthy_z must be [low, high] with low < high (got {list(self.healthy_z)})")
+        return self
+
+
+class ReachTask(_TaskParams):
+    """Bring the end effector to a random reachable target; the base is fixed."""
+
+    name: Literal["reach"] = "reach"
+    end_effector: str | None = Field(
+        None, description="Body that must reach the target (default: the last body of the longest chain)."
+    )
+    end_effector_offset: tuple[float, float, float] = Field(
+        (0.0, 0.0, 0.0), description="The reaching point in the end effector's frame (metres)."
+    )
+    distance_weight: float = Field(1.0, ge=0, description="Cost per metre between the end effector and the target.")
+    success_radius: float = Field(
+        0.05, gt=0, description="Distance (m) counted as reached in info['is_success']; the reward ignores it."
+    )
+    gravity_compensation: bool = Field(
+        True, description="Cancel gravity on the arm's bodies, as an arm's controller usually does."
+    )
+    max_episode_steps: PositiveInt = Field(100, description="Steps before an episode is truncated.")
+
+
+def _task_tag(value: Any) -> str | None:
+    if isinstance(value, str):
+        return "by_name"
+    if isinstance(value, dict):
+        return value.get("name")
+    return getattr(value, "name", None)
+
+
+# `task: walk` or `task: {name: walk, forward_weight: 2}`: the name picks the parameter model,
+# so a mistyped key is reported against that task's keys only.
+TaskSpec = Annotated[
+    Annotated[Literal["walk", "reach"], Tag("by_name")]
+    | Annotated[WalkTask, Tag("walk")]
+    | Annotated[ReachTask, Tag("reach")],
+    Discriminator(
+        _task_tag,
+        custom_error_type="unknown_task",
+        custom_error_message="unknown task; use 'walk' or 'reach', or a mapping with name: walk|reach",
+    ),
+]
+
+TASK_MODELS: dict[str, type[_TaskParams]] = {"walk": WalkTask, "reach": ReachTask}
+
+
+def task_params(task: str | dict | _TaskParams) -> WalkTask | ReachTask:
+    """The parameter model of a task given by name, mapping or model (raises pydantic.ValidationError)."""
+    if isinstance(task, _TaskParams):
+        return task
+    if isinstance(task, str):
+        task = {"name": task}
+    name = task.get("name")
+    if name not in TASK_MODELS:
+        raise ValueError(f"unknown task {name!r}; use one of {', '.join(TASK_NAMES)}")
+    return TASK_MODELS[name].model_validate(task)
