@@ -1,0 +1,520 @@
+"""The MuJoCo model of a task, built with MjSpec from a robot's MJCF or URDF.
+
+What bsn adds to or changes in the robot's own model, in this order:
+
+- URDF: MuJoCo's own URDF import, with static links kept as bodies (`fusestatic` off, so the
+  bodies are the URDF's links), `balanceinertia` on and massless links given 1 g and 1e-6 kg m^2
+  (ROS and pybullet accept both). Mesh files are found relative to the file (and a
+  `<mujoco><compiler meshdir>`), through `package://NAME/...` (ROS_PACKAGE_PATH,
+  AMENT_PREFIX_PATH, or a folder NAME at or above the file) or `file://`; meshes MuJoCo cannot
+  decode (ASCII STL, DAE, PLY) are read with trimesh, and missing or unreadable ones become
+  small spheres, with a warning. Links do not collide with each other unless `self_collision`.
+- MJCF: compiled as written; when asset files are missing, mesh geoms become small spheres.
+- keyframe 0, where the model has one, gives the start pose (its joint values, by joint name).
+- walk: a free joint on the base unless it has one. reach: the base's free joint removed, a site
+  on the end effector, a mocap target marker, and gravity compensation when asked.
+- a motor per actuated joint where the model has no actuators, in the order `bsn.robots` reads
+  them (URDF: actuated joints in file order; MJCF: hinge and slide joints in model order):
+  control range [-1, 1] and gear = the joint's effort limit (or `default_effort`).
+- a floor (unless the model has a plane in its worldbody), a light (unless it has one) and a
+  camera that follows the robot.
+"""
+
+from __future__ import annotations
+
+import os
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from bsn.errors import RobotModelError
+from bsn.robots.model import RobotModel
+from bsn.spec.tasks import ReachTask, WalkTask
+
+_GEOM = mujoco.mjtGeom
+_JNT = mujoco.mjtJoint
+TARGET_BODY = "bsn_target"  # the reach target's mocap body; not part of the robot
+EFFECTOR_SITE = "bsn_end_effector"
+CAMERA = "bsn_camera"
+_DECODED = {".stl", ".obj", ".msh"}  # what MuJoCo reads itself
+
+
+@dataclass
+class TaskModel:
+    """A compiled model and what the task's environment needs to know about it."""
+
+    model: mujoco.MjModel
+    source: str  # the model file, for messages
+    task: str | None  # "walk", "reach", or None (a still for `bsn draw --render`)
+    start_qpos: np.ndarray  # the start pose, for walk dropped onto the floor
+    floor_z: float
+    base: int  # body id: walk's floating base, reach's fixed root
+    robot_geoms: np.ndarray  # collision geoms of the robot (the ones that touch the floor)
+    standing_height: float = 0.0  # walk: the base's height above the floor in the start pose
+    end_effector: int = -1  # reach: the end effector's site id
+    target: int = -1  # reach: the target's mocap index
+    chain: list[int] = field(default_factory=list)  # reach: joint ids from the base to the end effector
+
+
+def model_kind(path: Path) -> str:
+    """'urdf' or 'mjcf', from the suffix, else from the root element."""
+    suffix = path.suffix.lower()
+    if suffix == ".urdf":
+        return "urdf"
+    if suffix in (".xml", ".mjcf"):
+        return "mjcf"
+    head = path.read_text(errors="replace")[:4000]
+    return "urdf" if "<robot" in head else "mjcf"
+
+
+def _one_line(exc: Exception) -> str:
+    """MuJoCo's multi-line error ('Error: ...\\nElement name ..., id 3') as one line."""
+    lines = [line.strip() for line in str(exc).strip().splitlines() if line.strip()]
+    return "; ".join(line.removeprefix("Error: ") for line in lines)
+
+
+# -- reading the robot ------------------------------------------------------------------------
+
+
+def _mesh_path(filename: str, folder: Path, meshdir: str) -> Path | None:
+    """Where a URDF mesh file is, as ROS and pybullet look for it; None when it is nowhere."""
+    candidates: list[Path] = []
+    if filename.startswith("package://"):
+        package, _, rest = filename[len("package://") :].partition("/")
+        roots = [Path(p) / package for p in os.environ.get("ROS_PACKAGE_PATH", "").split(os.pathsep) if p]
+        roots += [Path(p) / "share" / package for p in os.environ.get("AMENT_PREFIX_PATH", "").split(os.pathsep) if p]
+        for up in (folder, *folder.parents):
+            roots += [up] if up.name == package else []
+            roots.append(up / package)
+        candidates += [root / rest for root in roots] + [folder / rest]
+        relative = Path(rest)
+    elif filename.startswith("file://"):
+        relative = Path(filename[len("file://") :])
+        candidates.append(relative)
+    else:
+        relative = Path(filename)
+        candidates += [relative] if relative.is_absolute() else [folder / meshdir / relative, folder / relative]
+    # MuJoCo's strippath: the bare file name in the mesh folder.
+    candidates += [folder / meshdir / relative.name, folder / relative.name]
+    return next((c.resolve() for c in candidates if c.is_file()), None)
+
+
+def _binary_stl(path: Path) -> bool:
+    data = path.read_bytes()
+    return len(data) >= 84 and len(data) == 84 + 50 * int.from_bytes(data[80:84], "little")
+
+
+def _read_with_trimesh(mesh, path: Path) -> bool:
+    """Give a mesh its vertices and faces from trimesh; False when trimesh cannot read the file."""
+    try:
+        import trimesh
+
+        loaded = trimesh.load(str(path), force="mesh", process=False)
+        vertices, faces = np.asarray(loaded.vertices, dtype=float), np.asarray(loaded.faces, dtype=int)
+    except Exception:  # any reader error means: not readable here
+        return False
+    if len(vertices) < 4 or len(faces) == 0:
+        return False
+    mesh.file = ""
+    mesh.uservert = vertices.ravel().tolist()
+    mesh.userface = faces.ravel().tolist()
+    return True
+
+
+def _fix_urdf_meshes(spec: mujoco.MjSpec, path: Path) -> None:
+    folder = path.parent
+    lost = []
+    for mesh in list(spec.meshes):
+        found = _mesh_path(mesh.file, folder, spec.meshdir or "")
+        if (
+            found is not None
+            and found.suffix.lower() in _DECODED
+            and (found.suffix.lower() != ".stl" or _binary_stl(found))
+        ):
+            mesh.file = str(found)
+        elif found is None or not _read_with_trimesh(mesh, found):
+            lost.append((mesh, mesh.file))
+    for mesh, _ in lost:
+        for geom in spec.geoms:
+            if geom.type == _GEOM.mjGEOM_MESH and geom.meshname == mesh.name:
+                geom.type, geom.meshname, geom.size = _GEOM.mjGEOM_SPHERE, "", [0.01, 0, 0]
+        spec.delete(mesh)
+    if lost:
+        names = ", ".join(sorted({f for _, f in lost}))
+        warnings.warn(f"{path}: meshes not found or not readable, replaced by 1 cm spheres: {names}", stacklevel=4)
+    spec.strippath = False  # the paths are resolved now
+
+
+def _read_urdf(path: Path):
+    """MjSpec of a URDF, and its XML root (for the actuated joints and the root link)."""
+    from bsn.robots.urdf_model import read_urdf_xml
+
+    root = read_urdf_xml(path)
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+    except Exception as exc:
+        raise RobotModelError(f"{path}: MuJoCo cannot import this URDF: {_one_line(exc)}") from None
+    spec.compiler.fusestatic = False
+    # The import already left out visual geoms unless the URDF asks for them; discardvisual at
+    # compile time would also drop the floor's material.
+    spec.compiler.discardvisual = False
+    spec.compiler.balanceinertia = True
+    spec.compiler.boundmass, spec.compiler.boundinertia = 1e-3, 1e-6
+    _fix_urdf_meshes(spec, path)
+    return spec, root
+
+
+def _read_mjcf(path: Path) -> mujoco.MjSpec:
+    from bsn.robots.mujoco_model import _strip_file_assets
+
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+        spec.copy().compile()  # a copy: a failed compile can leave the spec half-changed
+    except Exception as exc:
+        message = _one_line(exc)
+        if "Error opening file" not in message:
+            raise RobotModelError(f"{path}: cannot load MJCF: {message}") from None
+        spec = mujoco.MjSpec.from_file(str(path))
+        _strip_file_assets(spec)
+        warnings.warn(f"{path}: asset files are missing; mesh geoms replaced by spheres", stacklevel=4)
+    return spec
+
+
+# -- the task's changes ------------------------------------------------------------------------
+
+
+def _subtree(body) -> list:
+    out = [body]
+    for child in body.bodies:
+        out += _subtree(child)
+    return out
+
+
+def _joint_count(body) -> int:
+    return sum(len(b.joints) for b in _subtree(body))
+
+
+def _walk_base(spec: mujoco.MjSpec, task: WalkTask, path: Path, urdf_root) -> str:
+    """Name of the floating base, given a free joint when it has none."""
+    if urdf_root is not None and any(link.get("name") == "world" for link in urdf_root.findall("link")):
+        raise RobotModelError(
+            f"{path}: no floating base for walk: the URDF's root link is 'world', which fixes the robot "
+            "to the ground; remove the 'world' link and its joint so the robot can move"
+        )
+    tops = list(spec.worldbody.bodies)
+    if task.base is not None:
+        base = spec.body(task.base)
+        if base is None or base.name not in [b.name for b in tops]:
+            names = ", ".join(b.name for b in tops) or "none"
+            raise RobotModelError(f"{path}: walk: base {task.base!r} is not a top-level body (those are: {names})")
+    else:
+        free = [b for b in tops if any(j.type == _JNT.mjJNT_FREE for j in b.joints)]
+        if not tops:
+            raise RobotModelError(f"{path}: no floating base for walk: the model has no bodies")
+        base = free[0] if free else max(tops, key=_joint_count)  # max keeps the first of equals
+    joints = list(base.joints)
+    if not joints:
+        base.add_freejoint(name="bsn_free")
+    elif len(joints) > 1 or joints[0].type != _JNT.mjJNT_FREE:
+        kinds = ", ".join(f"{j.name or '?'} ({str(j.type).split('_')[-1].lower()})" for j in joints)
+        raise RobotModelError(
+            f"{path}: no floating base for walk: body {base.name!r} is attached to the world by joints "
+            f"{kinds}; walk needs a base with a free joint or no joint"
+        )
+    return base.name
+
+
+def _depths(spec: mujoco.MjSpec) -> dict[str, int]:
+    depth = {spec.worldbody.name: 0}
+    for body in spec.bodies[1:]:  # parents come first
+        depth[body.name] = depth[body.parent.name] + 1
+    return depth
+
+
+def _reach_chain(spec: mujoco.MjSpec, task: ReachTask, path: Path) -> tuple[str, str]:
+    """(root body, end effector body) after removing any free joint of the arm."""
+    for top in spec.worldbody.bodies:
+        for joint in [j for j in top.joints if j.type == _JNT.mjJNT_FREE]:
+            spec.delete(joint)
+    bodies = [b for b in spec.bodies[1:] if b.name != TARGET_BODY]
+    if task.end_effector is not None:
+        effector = spec.body(task.end_effector)
+        if effector is None or effector.name not in [b.name for b in bodies]:
+            listed = ", ".join(b.name for b in bodies[:40])
+            raise RobotModelError(f"{path}: reach: unknown end_effector body {task.end_effector!r}; bodies: {listed}")
+    else:
+        depth = _depths(spec)
+        effector = max(bodies, key=lambda b: depth[b.name]) if bodies else None
+    moving = []
+    body = effector
+    while body is not None and body.name != spec.worldbody.name:
+        moving += [j for j in body.joints if j.type in (_JNT.mjJNT_HINGE, _JNT.mjJNT_SLIDE)]
+        top, body = body, body.parent
+    if effector is None or not moving:
+        where = f"end effector {effector.name!r}" if effector is not None else "any body"
+        raise RobotModelError(f"{path}: no chain for reach: no hinge or slide joint moves {where}")
+    return top.name, effector.name
+
+
+def _add_motors(spec: mujoco.MjSpec, names: list[str], default_effort: float) -> None:
+    for name in names:
+        joint = spec.joint(name)
+        if joint is None or joint.type not in (_JNT.mjJNT_HINGE, _JNT.mjJNT_SLIDE):
+            continue  # a URDF floating or planar joint: not one motor's job
+        effort = float(np.max(np.abs(joint.actfrcrange)))
+        motor = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        motor.set_to_motor()
+        motor.gear[0] = effort if effort > 0 else default_effort
+        motor.ctrllimited, motor.ctrlrange = mujoco.mjtLimited.mjLIMITED_TRUE, [-1.0, 1.0]
+
+
+def _bound_controls(spec: mujoco.MjSpec, path: Path) -> None:
+    """Give actuators without a control range [-1, 1]: an action space must be bounded."""
+    unbounded = [
+        a
+        for a in spec.actuators
+        if a.ctrllimited == mujoco.mjtLimited.mjLIMITED_FALSE
+        or (a.ctrllimited == mujoco.mjtLimited.mjLIMITED_AUTO and a.ctrlrange[0] >= a.ctrlrange[1])
+    ]
+    for actuator in unbounded:
+        actuator.ctrllimited, actuator.ctrlrange = mujoco.mjtLimited.mjLIMITED_TRUE, [-1.0, 1.0]
+    if unbounded:
+        names = ", ".join(a.name or f"#{a.id}" for a in unbounded)
+        warnings.warn(f"{path}: actuators without a control range get [-1, 1]: {names}", stacklevel=4)
+
+
+def _add_scene(spec: mujoco.MjSpec) -> bool:
+    """A checkered floor unless the world has a plane, a light unless it has one. True if a floor was added."""
+    if not any(body.lights for body in spec.bodies):
+        spec.worldbody.add_light(
+            name="bsn_light",
+            pos=[0, 0, 6],
+            dir=[0, 0, -1],
+            type=mujoco.mjtLightType.mjLIGHT_DIRECTIONAL,
+            diffuse=[0.8, 0.8, 0.8],
+            castshadow=True,
+        )
+    if any(g.type == _GEOM.mjGEOM_PLANE for g in spec.worldbody.geoms):
+        return False
+    if not any(t.type == mujoco.mjtTexture.mjTEXTURE_SKYBOX for t in spec.textures):
+        spec.add_texture(
+            name="bsn_sky",
+            type=mujoco.mjtTexture.mjTEXTURE_SKYBOX,
+            builtin=mujoco.mjtBuiltin.mjBUILTIN_GRADIENT,
+            rgb1=[0.4, 0.6, 0.8],
+            rgb2=[0.0, 0.0, 0.0],
+            width=512,
+            height=3072,
+        )
+    spec.add_texture(
+        name="bsn_grid",
+        type=mujoco.mjtTexture.mjTEXTURE_2D,
+        builtin=mujoco.mjtBuiltin.mjBUILTIN_CHECKER,
+        rgb1=[0.2, 0.3, 0.4],
+        rgb2=[0.1, 0.15, 0.2],
+        width=300,
+        height=300,
+    )
+    material = spec.add_material(name="bsn_grid", texrepeat=[4, 4], texuniform=True, reflectance=0.1)
+    material.textures[mujoco.mjtTextureRole.mjTEXROLE_RGB] = "bsn_grid"
+    spec.worldbody.add_geom(
+        name="bsn_floor",
+        type=_GEOM.mjGEOM_PLANE,
+        size=[0, 0, 0.05],
+        material="bsn_grid",
+        contype=1,
+        conaffinity=1,
+        condim=3,
+    )
+    return True
+
+
+def _start_values(spec: mujoco.MjSpec, path: Path) -> dict[str, np.ndarray]:
+    """Joint name -> qpos values of keyframe 0; the keys are then deleted (bsn may add or remove joints)."""
+    values: dict[str, np.ndarray] = {}
+    keys = list(spec.keys)
+    if keys and len(keys[0].qpos):
+        qpos, at = np.asarray(keys[0].qpos, dtype=float), 0
+        sizes = {_JNT.mjJNT_FREE: 7, _JNT.mjJNT_BALL: 4}
+        for joint in spec.joints:
+            size = sizes.get(joint.type, 1)
+            if at + size <= len(qpos):
+                values[joint.name] = qpos[at : at + size]
+            at += size
+        if at != len(qpos):
+            warnings.warn(
+                f"{path}: keyframe 0 does not fit the model's joints; starting from the zero pose", stacklevel=4
+            )
+            values = {}
+    for key in keys:
+        spec.delete(key)
+    return values
+
+
+# -- after compiling ---------------------------------------------------------------------------
+
+
+def lowest_point(model: mujoco.MjModel, data: mujoco.MjData, geoms: np.ndarray) -> float:
+    """Lowest world z of the given geoms (exact for spheres, capsules, cylinders and boxes; the
+    bounding box for other shapes). Needs mj_kinematics."""
+    low = np.inf
+    for g in geoms:
+        centre, rot, size = data.geom_xpos[g], data.geom_xmat[g].reshape(3, 3), model.geom_size[g]
+        kind = model.geom_type[g]
+        if kind == _GEOM.mjGEOM_SPHERE:
+            z = centre[2] - size[0]
+        elif kind == _GEOM.mjGEOM_CAPSULE:
+            z = centre[2] - abs(rot[2, 2]) * size[1] - size[0]
+        elif kind == _GEOM.mjGEOM_CYLINDER:
+            z = centre[2] - abs(rot[2, 2]) * size[1] - size[0] * np.sqrt(max(0.0, 1 - rot[2, 2] ** 2))
+        else:  # box, ellipsoid, mesh: the local bounding box
+            box_centre, half = model.geom_aabb[g, :3], model.geom_aabb[g, 3:]
+            z = centre[2] + rot[2] @ box_centre - np.abs(rot[2]) @ half
+        low = min(low, float(z))
+    return low
+
+
+def drop_onto_floor(model, data, qpos: np.ndarray, base_joint: int, floor_z: float, geoms: np.ndarray) -> None:
+    """Shift a free base in qpos (in place) so its lowest collision geom rests on the floor."""
+    data.qpos[:] = qpos
+    mujoco.mj_kinematics(model, data)
+    qpos[model.jnt_qposadr[base_joint] + 2] += floor_z - lowest_point(model, data, geoms)
+
+
+def _subtree_ids(model: mujoco.MjModel, root: int) -> set[int]:
+    ids = {root}
+    for b in range(root + 1, model.nbody):  # children follow their parents
+        if int(model.body_parentid[b]) in ids:
+            ids.add(b)
+    return ids
+
+
+def _place_camera(model: mujoco.MjModel, data: mujoco.MjData, bodies: set[int], focus: int) -> None:
+    """Put the camera beside the robot, looking at it, at a distance that fits it."""
+    cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, CAMERA)
+    points = data.xpos[sorted(bodies)]
+    size = max(float(np.ptp(points, axis=0).max()), 0.3)
+    offset = np.array([0.0, -2.5 * size, 0.9 * size])
+    z = offset / np.linalg.norm(offset)  # a camera looks along its -z axis, so z points at the camera
+    x = np.array([1.0, 0.0, 0.0])
+    y = np.cross(z, x)
+    mat = np.stack([x, y, z], axis=1)  # columns: the camera's axes in world coordinates
+    model.cam_pos0[cam] = offset
+    model.cam_mat0[cam] = mat.ravel()
+    model.cam_pos[cam] = offset + data.xpos[focus] - data.xpos[int(model.cam_bodyid[cam])]
+    quat = np.zeros(4)
+    mujoco.mju_mat2Quat(quat, mat.ravel())
+    model.cam_quat[cam] = quat
+
+
+# -- the whole build ---------------------------------------------------------------------------
+
+
+def build(path: str | Path, task: WalkTask | ReachTask | None, kind: str | None = None) -> TaskModel:
+    """Compile the task's model. Raises RobotModelError naming the file."""
+    path = Path(path)
+    if not path.is_file():
+        raise RobotModelError(f"{path}: model file not found")
+    kind = kind or model_kind(path)
+    urdf_root = None
+    if kind == "urdf":
+        spec, urdf_root = _read_urdf(path)
+    else:
+        spec = _read_mjcf(path)
+    start = _start_values(spec, path)
+    name = task.name if task is not None else None
+    base = effector = None
+    if name == "walk":
+        base = _walk_base(spec, task, path, urdf_root)
+    elif name == "reach":
+        base, effector = _reach_chain(spec, task, path)
+        spec.body(effector).add_site(name=EFFECTOR_SITE, pos=list(task.end_effector_offset), size=[0.01, 0, 0])
+        if task.gravity_compensation:
+            for body in spec.bodies[1:]:
+                body.gravcomp = 1.0
+    if len(spec.actuators) == 0:
+        from bsn.robots.urdf_model import actuated_joints
+
+        names = actuated_joints(urdf_root) if urdf_root is not None else [j.name for j in spec.joints]
+        _add_motors(spec, names, task.default_effort if task is not None else 10.0)
+    _bound_controls(spec, path)
+    if urdf_root is not None and not (task is not None and task.self_collision):
+        for geom in spec.geoms:  # robot geoms touch the floor (conaffinity 1) but not each other
+            if geom.contype or geom.conaffinity:
+                geom.contype, geom.conaffinity = 1, 0
+    added_floor = _add_scene(spec)
+    if name == "reach":
+        target = spec.worldbody.add_body(name=TARGET_BODY, mocap=True)
+        target.add_geom(
+            type=_GEOM.mjGEOM_SPHERE, size=[0.025, 0, 0], rgba=[0.9, 0.2, 0.2, 0.8], contype=0, conaffinity=0
+        )
+    if task is not None and task.timestep is not None:
+        spec.option.timestep = task.timestep
+    top = spec.body(base) if base is not None else None
+    camera_parent = top if name == "walk" else spec.worldbody
+    camera = camera_parent.add_camera(name=CAMERA)
+    camera.mode = mujoco.mjtCamLight.mjCAMLIGHT_TRACK if name == "walk" else mujoco.mjtCamLight.mjCAMLIGHT_FIXED
+    try:
+        model = spec.compile()
+    except Exception as exc:
+        what = "MuJoCo cannot import this URDF" if kind == "urdf" else "cannot load MJCF"
+        raise RobotModelError(f"{path}: {what}: {_one_line(exc)}") from None
+    return _finish(model, path, name, start, base, effector, added_floor)
+
+
+def _finish(model, path, name, start, base, effector, added_floor) -> TaskModel:
+    data = mujoco.MjData(model)
+    qpos = model.qpos0.copy()
+    for j in range(model.njnt):
+        values = start.get(mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or "")
+        if values is not None:
+            adr = model.jnt_qposadr[j]
+            qpos[adr : adr + len(values)] = values
+    target_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, TARGET_BODY)
+    base_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, base) if base is not None else 1
+    robot = _subtree_ids(model, base_id) if base is not None else set(range(1, model.nbody)) - {target_body}
+    collides = (model.geom_contype != 0) | (model.geom_conaffinity != 0)
+    geoms = np.flatnonzero(collides & np.isin(model.geom_bodyid, sorted(robot)))
+    planes = np.flatnonzero((model.geom_type == _GEOM.mjGEOM_PLANE) & (model.geom_bodyid == 0))
+    floor = int(planes[0]) if len(planes) else -1
+    floor_z = float(model.geom_pos[floor, 2]) if floor >= 0 else 0.0
+    built = TaskModel(model, str(path), name, qpos, floor_z, base_id, geoms)
+    if name == "walk":
+        free = next(j for j in range(model.njnt) if model.jnt_bodyid[j] == base_id)
+        drop_onto_floor(model, data, qpos, free, floor_z, geoms)
+        built.standing_height = float(qpos[model.jnt_qposadr[free] + 2] - floor_z)
+    data.qpos[:] = qpos
+    mujoco.mj_kinematics(model, data)
+    if name == "reach":
+        built.end_effector = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SITE, EFFECTOR_SITE)
+        built.target = int(model.body_mocapid[target_body])
+        ee_body = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, effector)
+        chain, b = [], ee_body
+        while b != 0:
+            chain += [
+                j
+                for j in range(model.njnt)
+                if model.jnt_bodyid[j] == b and model.jnt_type[j] in (_JNT.mjJNT_HINGE, _JNT.mjJNT_SLIDE)
+            ]
+            b = int(model.body_parentid[b])
+        built.chain = sorted(chain)
+    if name != "walk" and added_floor and len(geoms):  # a fixed robot stands on the floor, or above it
+        built.floor_z = min(0.0, lowest_point(model, data, geoms))
+        model.geom_pos[floor, 2] = built.floor_z
+    model.qpos0[:] = qpos  # mj_resetData and stills start from the start pose
+    if len(robot):
+        _place_camera(model, data, robot, base_id)
+    return built
+
+
+def task_robot(path: str | Path, task: WalkTask | ReachTask, kind: str | None = None) -> RobotModel:
+    """The robot as the task's environment sees it: its actuators are the env's actions, in order."""
+    from bsn.robots.mujoco_model import robot_from_mjmodel
+
+    built = build(path, task, kind)
+    robot = robot_from_mjmodel(built.model, str(path))
+    robot.bodies = [b for b in robot.bodies if b.name != TARGET_BODY]
+    return robot

@@ -1,0 +1,99 @@
+"""walk: move the base forward while staying upright, for any robot with a floating base.
+
+Modelled on Gymnasium's Ant-v5 (and Humanoid-v5): reward = forward_weight * the base's +x
+velocity + healthy_reward while healthy - ctrl_cost_weight * sum(action^2); the episode ends
+when the robot is unhealthy; observation = qpos without the base's x and y, then qvel.
+Where it differs, and why:
+- healthy: the base's height above the floor within `healthy_z` (default 0.5 to 2 times the
+  standing height, since every robot stands at its own height; Ant's [0.2, 1.0] fits Ant only)
+  and not flipped over (the base's tilt from its start orientation, `min_upright`); Ant checks
+  the height alone and lets an upside-down Ant stay healthy.
+- no contact cost and no contact forces in the observation (Ant-v5 has both, with weight 5e-4):
+  they depend on the model's body count and scale and are left out for any robot.
+- the control cost scales each action to [-1, 1] over its control range first (bsn's motors
+  have range [-1, 1], so for them it is Ant's cost; an MJCF's position actuators are not
+  penalised for their offset).
+- the start pose is keyframe 0 or the zero pose, dropped so the lowest collision geom rests
+  on the floor; the reset noise moves the joint angles (uniform, +-reset_noise) and the
+  velocities (reset_noise * a standard normal, as Ant), not the base's position and
+  orientation, and the robot is dropped again after the noise, so no foot starts in the floor.
+"""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from bsn.tasks.env import TaskEnv
+from bsn.tasks.model import drop_onto_floor
+
+
+class WalkEnv(TaskEnv):
+    task_name = "walk"
+
+    def __init__(self, model: str, **kwargs):
+        self._base_adr = None
+        super().__init__(model, **kwargs)
+
+    @property
+    def _base(self) -> int:
+        """qpos address of the base's free joint."""
+        if self._base_adr is None:
+            m = self.built.model
+            free = next(j for j in range(m.njnt) if m.jnt_bodyid[j] == self.built.base)
+            self._free_joint, self._base_adr = free, int(m.jnt_qposadr[free])
+            h = self.built.standing_height
+            self.healthy_z = tuple(self.params.healthy_z or (0.5 * h, 2.0 * h))
+            # The base-frame direction that points up in the start pose: "upright" is measured
+            # from there, whatever way the model's base frame is oriented.
+            start = np.zeros(9)
+            mujoco.mju_quat2Mat(start, self.built.start_qpos[self._base_adr + 3 : self._base_adr + 7])
+            self._up_in_base = start.reshape(3, 3).T @ np.array([0.0, 0.0, 1.0])
+        return self._base_adr
+
+    def upright(self) -> float:
+        """Cosine of the base's tilt from its start orientation (1 upright, -1 upside down)."""
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, self.data.qpos[self._base + 3 : self._base + 7])
+        return float((rot.reshape(3, 3) @ self._up_in_base)[2])
+
+    @property
+    def is_healthy(self) -> bool:
+        height = self.data.qpos[self._base + 2] - self.built.floor_z
+        low, high = self.healthy_z
+        finite = bool(np.isfinite(self.data.qpos).all() and np.isfinite(self.data.qvel).all())
+        return finite and low <= height <= high and self.upright() >= self.params.min_upright
+
+    def step(self, action):
+        x_before = float(self.data.qpos[self._base])
+        self.do_simulation(action, self.frame_skip)
+        x_velocity = (float(self.data.qpos[self._base]) - x_before) / self.dt
+        healthy = self.is_healthy
+        forward = self.params.forward_weight * x_velocity
+        survive = self.params.healthy_reward * healthy
+        ctrl = self.control_cost(action)
+        reward = forward + survive - ctrl
+        terminated = (not healthy) and self.params.terminate_when_unhealthy
+        info = {
+            "x_position": float(self.data.qpos[self._base]),
+            "y_position": float(self.data.qpos[self._base + 1]),
+            "x_velocity": x_velocity,
+            "reward_forward": forward,
+            "reward_survive": survive,
+            "reward_ctrl": -ctrl,
+        }
+        if self.render_mode == "human":
+            self.render()
+        # The time limit is gymnasium.make's TimeLimit wrapper (max_episode_steps), as for Ant.
+        return self._get_obs(), reward, terminated, False, info
+
+    def reset_model(self):
+        qpos = self._noisy_start()
+        drop_onto_floor(self.model, self.data, qpos, self._free_joint, self.built.floor_z, self.built.robot_geoms)
+        qvel = self.params.reset_noise * self.np_random.standard_normal(self.model.nv)
+        self.set_state(qpos, qvel)
+        return self._get_obs()
+
+    def _get_obs(self) -> np.ndarray:
+        qpos = np.delete(self.data.qpos, [self._base, self._base + 1])
+        return np.concatenate([qpos, self.data.qvel]).astype(np.float64)
