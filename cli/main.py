@@ -111,6 +111,10 @@ def suggest(
     env: Annotated[
         str | None, typer.Option(help="Wrap the MJCF in this Gymnasium env (xml_file) for training.")
     ] = None,
+    task: Annotated[
+        str | None,
+        typer.Option(help="walk or reach: bsn builds the training environment from the MJCF or URDF (robot.task)."),
+    ] = None,
 ) -> None:
     """Suggest a spec from a robot's kinematic tree (see the README for the rules)."""
     from bsn.errors import RobotModelError
@@ -131,6 +135,7 @@ def suggest(
             name=name,
             relative_to=(output.resolve().parent if output else None),
             wrap_env=env,
+            task=task,
         )
     except (RobotModelError, SuggestError) as exc:
         raise _fail(str(exc)) from None

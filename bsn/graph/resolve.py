@@ -25,6 +25,11 @@ def robot_for(spec: Spec) -> RobotModel:
     r = spec.robot
     if r.env is not None:
         return load_robot(env=r.env, kwargs=spec.env_kwargs())
+    if r.task is not None:  # read from the model the task's env runs, so actions match actuators
+        from bsn.tasks.model import task_robot
+
+        kind = "urdf" if r.urdf is not None else "mjcf"
+        return task_robot(spec.resolve_path(r.urdf or r.mjcf), r.task, kind)
     if r.mjcf is not None:
         return load_robot(mjcf=spec.resolve_path(r.mjcf))
     return load_robot(urdf=spec.resolve_path(r.urdf))

@@ -31,6 +31,7 @@ from pathlib import Path
 
 from bsn.robots import RobotModel
 from bsn.robots.model import Actuator
+from bsn.spec.tasks import TASK_NAMES, task_params
 
 SCHEMA_FILE = Path(__file__).resolve().parents[2] / "specs" / "bsn-spec.schema.json"
 PER = ("actuator", "body", "limb")
@@ -296,15 +297,28 @@ def suggest(
     name: str | None = None,
     relative_to: Path | None = None,
     wrap_env: str | None = None,
+    task: str | None = None,
 ) -> str:
     """Spec text for a robot given as a Gymnasium env id, an MJCF path or a URDF path.
 
     Paths are written relative to `relative_to` (the output file's folder) when given.
     `wrap_env` (e.g. "Ant-v5") writes `robot: {env: ..., kwargs: {xml_file: MJCF}}` so the
-    spec can be trained: the env supplies the reward, the MJCF the robot."""
+    spec can be trained: the env supplies the reward, the MJCF the robot. `task` ("walk" or
+    "reach") writes `robot: {urdf: ..., task: walk}` instead: bsn builds the environment, and
+    the robot is read from the model that environment runs (so a model the task cannot use
+    is refused here)."""
     from bsn.robots import load_robot
 
-    robot = load_robot(env=env, mjcf=mjcf, urdf=urdf)
+    if task is not None:
+        if env is not None or wrap_env is not None:
+            raise SuggestError("--task builds the environment for an MJCF or URDF robot; an env brings its own")
+        if task not in TASK_NAMES:
+            raise SuggestError(f"unknown task {task!r}; use one of {', '.join(TASK_NAMES)}")
+        from bsn.tasks.model import task_robot
+
+        robot = task_robot(mjcf or urdf, task_params(task), "mjcf" if mjcf else "urdf")
+    else:
+        robot = load_robot(env=env, mjcf=mjcf, urdf=urdf)
     groups = suggest_groups(robot, per=per, roots=roots, nodes=nodes, structure=structure)
     if env is not None:
         robot_yaml, default_name = f"{{env: {env}}}", env
@@ -313,11 +327,14 @@ def suggest(
         if relative_to is not None:
             path = Path(os.path.relpath(path, relative_to))
         robot_yaml, default_name = f"{{{'mjcf' if mjcf else 'urdf'}: {path}}}", Path(mjcf or urdf).stem
+        if task is not None:
+            robot_yaml = f"{{{'mjcf' if mjcf else 'urdf'}: {path}, task: {task}}}"
         if wrap_env is not None:
             if mjcf is None:
                 raise SuggestError("--env wraps an MJCF robot in a Gymnasium env; a URDF cannot be")
             robot_yaml = f"{{env: {wrap_env}, kwargs: {{xml_file: {path}}}}}"
     options = f"per={per}, roots={roots}, structure={structure}" + (f", nodes={nodes}" if nodes else "")
+    options += f", task={task}" if task else ""
     spec_name = name or re.sub(r"[^a-z0-9]+", "_", f"{default_name}_{len(groups)}p".lower()).strip("_")
     schema = SCHEMA_FILE if SCHEMA_FILE.is_file() else None
     if schema is not None and relative_to is not None:

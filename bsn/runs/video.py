@@ -126,11 +126,14 @@ def mujoco_model_for(spec):
         if model is None:
             raise RenderError(f"{spec.robot.env} has no MuJoCo model to render")
         return model
-    if spec.robot.mjcf is not None:
-        from bsn.robots.mujoco_model import compile_mjcf
+    if spec.robot.task is not None or spec.robot.urdf is not None:  # the task's scene; a URDF through MuJoCo
+        from bsn.tasks.model import build
 
-        return compile_mjcf(spec.resolve_path(spec.robot.mjcf))
-    raise RenderError("--render needs a MuJoCo robot (env or mjcf); URDF robots have no renderer here")
+        kind = "urdf" if spec.robot.urdf is not None else "mjcf"
+        return build(spec.resolve_path(spec.robot.urdf or spec.robot.mjcf), spec.robot.task, kind).model
+    from bsn.robots.mujoco_model import compile_mjcf
+
+    return compile_mjcf(spec.resolve_path(spec.robot.mjcf))
 
 
 def render_still(model, graph: StrategyGraph, width: int = 480, height: int = 480) -> np.ndarray:

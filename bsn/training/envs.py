@@ -15,11 +15,20 @@ class EnvError(Exception):
 
 
 def make_training_env(spec: Spec) -> gym.Env:
-    """The spec's env; training needs a reward, so the robot must be a Gymnasium env."""
+    """The spec's env: a Gymnasium env, or the one bsn.tasks builds for a model file with a task."""
+    if spec.robot.task is not None:
+        from bsn.errors import RobotModelError
+        from bsn.tasks import make_task_env
+
+        kind = "urdf" if spec.robot.urdf is not None else "mjcf"
+        try:
+            return make_task_env(spec.resolve_path(spec.robot.urdf or spec.robot.mjcf), spec.robot.task, kind)
+        except RobotModelError as exc:
+            raise EnvError(str(exc)) from None
     if spec.robot.env is None:
         raise EnvError(
-            "training needs a Gymnasium environment (robot: {env: ...}); to train a new MJCF robot, "
-            "use an env that accepts it, e.g. robot: {env: Ant-v5, kwargs: {xml_file: robot.xml}}"
+            "training needs a reward: give the robot a task (robot: {urdf: robot.urdf, task: walk}, "
+            "or task: reach) or a Gymnasium environment (robot: {env: ...})"
         )
     env = make_env(spec.robot.env, spec.env_kwargs())
     space = env.observation_space
