@@ -16,7 +16,7 @@ from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 from gymnasium.spaces import Box
 
 from bsn.spec.tasks import task_params
-from bsn.tasks.model import CAMERA, TaskModel, build
+from bsn.tasks.model import CAMERA, MOVING_JOINTS, TaskModel, build
 
 
 class TaskEnv(MujocoEnv, utils.EzPickle):
@@ -53,8 +53,7 @@ class TaskEnv(MujocoEnv, utils.EzPickle):
         low, high = self.model.actuator_ctrlrange.T
         self._centre, self._half_range = (high + low) / 2, (high - low) / 2
         # Joint angles get the reset noise; free and ball joints keep their start pose.
-        moving = (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE)
-        hinges = [j for j in range(self.model.njnt) if self.model.jnt_type[j] in moving]
+        hinges = [j for j in range(self.model.njnt) if int(self.model.jnt_type[j]) in MOVING_JOINTS]
         self._noisy_qpos = self.model.jnt_qposadr[hinges]
         limited = self.model.jnt_limited[hinges].astype(bool)
         ranges = self.model.jnt_range[hinges]

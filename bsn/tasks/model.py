@@ -40,6 +40,7 @@ TARGET_BODY = "bsn_target"  # the reach target's mocap body; not part of the rob
 EFFECTOR_SITE = "bsn_end_effector"
 CAMERA = "bsn_camera"
 _DECODED = {".stl", ".obj", ".msh"}  # what MuJoCo reads itself
+MOVING_JOINTS = (int(_JNT.mjJNT_HINGE), int(_JNT.mjJNT_SLIDE))  # ints: model arrays hold numpy ints
 
 
 @dataclass
@@ -363,7 +364,7 @@ def lowest_point(model: mujoco.MjModel, data: mujoco.MjData, geoms: np.ndarray) 
     low = np.inf
     for g in geoms:
         centre, rot, size = data.geom_xpos[g], data.geom_xmat[g].reshape(3, 3), model.geom_size[g]
-        kind = model.geom_type[g]
+        kind = int(model.geom_type[g])
         if kind == _GEOM.mjGEOM_SPHERE:
             z = centre[2] - size[0]
         elif kind == _GEOM.mjGEOM_CAPSULE:
@@ -495,9 +496,7 @@ def _finish(model, path, name, start, base, effector, added_floor) -> TaskModel:
         chain, b = [], ee_body
         while b != 0:
             chain += [
-                j
-                for j in range(model.njnt)
-                if model.jnt_bodyid[j] == b and model.jnt_type[j] in (_JNT.mjJNT_HINGE, _JNT.mjJNT_SLIDE)
+                j for j in range(model.njnt) if model.jnt_bodyid[j] == b and int(model.jnt_type[j]) in MOVING_JOINTS
             ]
             b = int(model.body_parentid[b])
         built.chain = sorted(chain)
