@@ -59,6 +59,7 @@ class TaskEnv(MujocoEnv, utils.EzPickle):
         ranges = self.model.jnt_range[hinges]
         self._qpos_low = np.where(limited, ranges[:, 0], -np.inf)
         self._qpos_high = np.where(limited, ranges[:, 1], np.inf)
+        self._prepare()
         self.observation_space = Box(-np.inf, np.inf, shape=self._get_obs().shape, dtype=np.float64)
 
     def _initialize_simulation(self) -> tuple[mujoco.MjModel, mujoco.MjData]:
@@ -79,6 +80,9 @@ class TaskEnv(MujocoEnv, utils.EzPickle):
         moved = qpos[self._noisy_qpos] + self.np_random.uniform(-noise, noise, size=len(self._noisy_qpos))
         qpos[self._noisy_qpos] = np.clip(moved, self._qpos_low, self._qpos_high)
         return qpos
+
+    def _prepare(self) -> None:
+        """What a task reads from its built model once, before the first observation."""
 
     def _get_obs(self) -> np.ndarray:
         raise NotImplementedError

@@ -4,10 +4,11 @@ Modelled on Gymnasium's Ant-v5 (and Humanoid-v5): reward = forward_weight * the 
 velocity + healthy_reward while healthy - ctrl_cost_weight * sum(action^2); the episode ends
 when the robot is unhealthy; observation = qpos without the base's x and y, then qvel.
 Where it differs, and why:
-- healthy: the base's height above the floor within `healthy_z` (default 0.5 to 2 times the
-  standing height, since every robot stands at its own height; Ant's [0.2, 1.0] fits Ant only)
-  and not flipped over (the base's tilt from its start orientation, `min_upright`); Ant checks
-  the height alone and lets an upside-down Ant stay healthy.
+- healthy: the base's height above the floor within `healthy_z` (default 0.3 to 2 times the
+  standing height, since every robot stands at its own height; Ant's [0.2, 1.0] fits Ant only:
+  a crouching robot stays healthy, one lying on the floor does not) and not flipped over (the
+  base's tilt from its start orientation, `min_upright`); Ant checks the height alone and lets
+  an upside-down Ant stay healthy.
 - no contact cost and no contact forces in the observation (Ant-v5 has both, with weight 5e-4):
   they depend on the model's body count and scale and are left out for any robot.
 - the control cost scales each action to [-1, 1] over its control range first (bsn's motors
@@ -31,25 +32,17 @@ from bsn.tasks.model import drop_onto_floor
 class WalkEnv(TaskEnv):
     task_name = "walk"
 
-    def __init__(self, model: str, **kwargs):
-        self._base_adr = None
-        super().__init__(model, **kwargs)
-
-    @property
-    def _base(self) -> int:
-        """qpos address of the base's free joint."""
-        if self._base_adr is None:
-            m = self.built.model
-            free = next(j for j in range(m.njnt) if m.jnt_bodyid[j] == self.built.base)
-            self._free_joint, self._base_adr = free, int(m.jnt_qposadr[free])
-            h = self.built.standing_height
-            self.healthy_z = tuple(self.params.healthy_z or (0.5 * h, 2.0 * h))
-            # The base-frame direction that points up in the start pose: "upright" is measured
-            # from there, whatever way the model's base frame is oriented.
-            start = np.zeros(9)
-            mujoco.mju_quat2Mat(start, self.built.start_qpos[self._base_adr + 3 : self._base_adr + 7])
-            self._up_in_base = start.reshape(3, 3).T @ np.array([0.0, 0.0, 1.0])
-        return self._base_adr
+    def _prepare(self) -> None:
+        m = self.model
+        self._free_joint = next(j for j in range(m.njnt) if m.jnt_bodyid[j] == self.built.base)
+        self._base = int(m.jnt_qposadr[self._free_joint])  # qpos address of the base's free joint
+        h = self.built.standing_height
+        self.healthy_z = tuple(self.params.healthy_z or (0.3 * h, 2.0 * h))
+        # The base-frame direction that points up in the start pose: "upright" is measured from
+        # there, whichever way the model's base frame is oriented.
+        start = np.zeros(9)
+        mujoco.mju_quat2Mat(start, self.built.start_qpos[self._base + 3 : self._base + 7])
+        self._up_in_base = start.reshape(3, 3).T @ np.array([0.0, 0.0, 1.0])
 
     def upright(self) -> float:
         """Cosine of the base's tilt from its start orientation (1 upright, -1 upside down)."""
