@@ -1,19 +1,19 @@
 <?xml version="1.0"?>
 <!-- A small quadruped (A1-like layout, primitive geometry) for bsn's examples and tests:
      a 4 kg box base and four 3-joint legs (hip abduction about x, thigh and calf pitch about y)
-     with a sphere foot on a fixed joint. The thigh and calf joint origins are pitched so that
-     the zero pose is a bent-knee stance. Efforts are the motors' peak torques (N m). -->
+     with a sphere foot on a fixed joint, 9.4 kg in all. The thigh and calf joint origins are
+     pitched so that the zero pose is a bent-knee stance. Efforts are the motors' peak torques (N m). -->
 <robot name="quadruped">
   <material name="grey"><color rgba="0.6 0.6 0.65 1"/></material>
   <material name="dark"><color rgba="0.2 0.2 0.25 1"/></material>
   <link name="base">
-    <visual><geometry><box size="0.36 0.18 0.08"/></geometry><material name="grey"/></visual>
-    <collision><geometry><box size="0.36 0.18 0.08"/></geometry></collision>
-    <inertial><mass value="4.0"/><inertia ixx="0.01293" iyy="0.04533" izz="0.054" ixy="0" ixz="0" iyz="0"/></inertial>
+    <visual><geometry><box size="0.36 0.2 0.08"/></geometry><material name="grey"/></visual>
+    <collision><geometry><box size="0.36 0.2 0.08"/></geometry></collision>
+    <inertial><mass value="4.0"/><inertia ixx="0.01547" iyy="0.04533" izz="0.05653" ixy="0" ixz="0" iyz="0"/></inertial>
   </link>
   <joint name="FR_hip_joint" type="revolute">
-    <parent link="base"/><child link="FR_hip"/><origin xyz="0.15 -0.08 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/><limit lower="-0.8" upper="0.8" effort="20" velocity="20"/><dynamics damping="1.0" friction="0.1"/>
+    <parent link="base"/><child link="FR_hip"/><origin xyz="0.15 -0.1 0" rpy="0 0 0"/>
+    <axis xyz="1 0 0"/><limit lower="-0.8" upper="0.8" effort="10" velocity="20"/><dynamics damping="1.5" friction="0.1"/>
   </joint>
   <link name="FR_hip">
     <visual><origin xyz="0 -0.03 0" rpy="1.5708 0 0"/><geometry><cylinder radius="0.04" length="0.06"/></geometry><material name="dark"/></visual>
@@ -22,7 +22,7 @@
   </link>
   <joint name="FR_thigh_joint" type="revolute">
     <parent link="FR_hip"/><child link="FR_thigh"/><origin xyz="0 -0.07 0" rpy="0 0.7 0"/>
-    <axis xyz="0 1 0"/><limit lower="-1.5" upper="1.5" effort="20" velocity="20"/><dynamics damping="1.0" friction="0.1"/>
+    <axis xyz="0 1 0"/><limit lower="-1.5" upper="1.5" effort="15" velocity="20"/><dynamics damping="1.5" friction="0.1"/>
   </joint>
   <link name="FR_thigh">
     <visual><origin xyz="0 0 -0.1"/><geometry><box size="0.04 0.03 0.2"/></geometry><material name="grey"/></visual>
@@ -31,7 +31,7 @@
   </link>
   <joint name="FR_calf_joint" type="revolute">
     <parent link="FR_thigh"/><child link="FR_calf"/><origin xyz="0 0 -0.2" rpy="0 -1.4 0"/>
-    <axis xyz="0 1 0"/><limit lower="-1.0" upper="1.0" effort="25" velocity="20"/><dynamics damping="1.0" friction="0.1"/>
+    <axis xyz="0 1 0"/><limit lower="-1.0" upper="1.0" effort="15" velocity="20"/><dynamics damping="1.5" friction="0.1"/>
   </joint>
   <link name="FR_calf">
     <visual><origin xyz="0 0 -0.1"/><geometry><cylinder radius="0.015" length="0.2"/></geometry><material name="dark"/></visual>
@@ -45,8 +45,8 @@
     <inertial><mass value="0.05"/><inertia ixx="0.0000125" iyy="0.0000125" izz="0.0000125" ixy="0" ixz="0" iyz="0"/></inertial>
   </link>
   <joint name="FL_hip_joint" type="revolute">
-    <parent link="base"/><child link="FL_hip"/><origin xyz="0.15 0.08 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/><limit lower="-0.8" upper="0.8" effort="20" velocity="20"/><dynamics damping="1.0" friction="0.1"/>
+    <parent link="base"/><child link="FL_hip"/><origin xyz="0.15 0.1 0" rpy="0 0 0"/>
+    <axis xyz="1 0 0"/><limit lower="-0.8" upper="0.8" effort="10" velocity="20"/><dynamics damping="1.5" friction="0.1"/>
   </joint>
   <link name="FL_hip">
     <visual><origin xyz="0 0.03 0" rpy="1.5708 0 0"/><geometry><cylinder radius="0.04" length="0.06"/></geometry><material name="dark"/></visual>
@@ -55,7 +55,7 @@
   </link>
   <joint name="FL_thigh_joint" type="revolute">
     <parent link="FL_hip"/><child link="FL_thigh"/><origin xyz="0 0.07 0" rpy="0 0.7 0"/>
-    <axis xyz="0 1 0"/><limit lower="-1.5" upper="1.5" effort="20" velocity="20"/><dynamics damping="1.0" friction="0.1"/>
+    <axis xyz="0 1 0"/><limit lower="-1.5" upper="1.5" effort="15" velocity="20"/><dynamics damping="1.5" friction="0.1"/>
   </joint>
   <link name="FL_thigh">
     <visual><origin xyz="0 0 -0.1"/><geometry><box size="0.04 0.03 0.2"/></geometry><material name="grey"/></visual>
@@ -64,7 +64,7 @@
   </link>
   <joint name="FL_calf_joint" type="revolute">
     <parent link="FL_thigh"/><child link="FL_calf"/><origin xyz="0 0 -0.2" rpy="0 -1.4 0"/>
-    <axis xyz="0 1 0"/><limit lower="-1.0" upper="1.0" effort="25" velocity="20"/><dynamics damping="1.0" friction="0.1"/>
+    <axis xyz="0 1 0"/><limit lower="-1.0" upper="1.0" effort="15" velocity="20"/><dynamics damping="1.5" friction="0.1"/>
   </joint>
   <link name="FL_calf">
     <visual><origin xyz="0 0 -0.1"/><geometry><cylinder radius="0.015" length="0.2"/></geometry><material name="dark"/></visual>
@@ -78,8 +78,8 @@
     <inertial><mass value="0.05"/><inertia ixx="0.0000125" iyy="0.0000125" izz="0.0000125" ixy="0" ixz="0" iyz="0"/></inertial>
   </link>
   <joint name="RR_hip_joint" type="revolute">
-    <parent link="base"/><child link="RR_hip"/><origin xyz="-0.15 -0.08 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/><limit lower="-0.8" upper="0.8" effort="20" velocity="20"/><dynamics damping="1.0" friction="0.1"/>
+    <parent link="base"/><child link="RR_hip"/><origin xyz="-0.15 -0.1 0" rpy="0 0 0"/>
+    <axis xyz="1 0 0"/><limit lower="-0.8" upper="0.8" effort="10" velocity="20"/><dynamics damping="1.5" friction="0.1"/>
   </joint>
   <link name="RR_hip">
     <visual><origin xyz="0 -0.03 0" rpy="1.5708 0 0"/><geometry><cylinder radius="0.04" length="0.06"/></geometry><material name="dark"/></visual>
@@ -88,7 +88,7 @@
   </link>
   <joint name="RR_thigh_joint" type="revolute">
     <parent link="RR_hip"/><child link="RR_thigh"/><origin xyz="0 -0.07 0" rpy="0 0.7 0"/>
-    <axis xyz="0 1 0"/><limit lower="-1.5" upper="1.5" effort="20" velocity="20"/><dynamics damping="1.0" friction="0.1"/>
+    <axis xyz="0 1 0"/><limit lower="-1.5" upper="1.5" effort="15" velocity="20"/><dynamics damping="1.5" friction="0.1"/>
   </joint>
   <link name="RR_thigh">
     <visual><origin xyz="0 0 -0.1"/><geometry><box size="0.04 0.03 0.2"/></geometry><material name="grey"/></visual>
@@ -97,7 +97,7 @@
   </link>
   <joint name="RR_calf_joint" type="revolute">
     <parent link="RR_thigh"/><child link="RR_calf"/><origin xyz="0 0 -0.2" rpy="0 -1.4 0"/>
-    <axis xyz="0 1 0"/><limit lower="-1.0" upper="1.0" effort="25" velocity="20"/><dynamics damping="1.0" friction="0.1"/>
+    <axis xyz="0 1 0"/><limit lower="-1.0" upper="1.0" effort="15" velocity="20"/><dynamics damping="1.5" friction="0.1"/>
   </joint>
   <link name="RR_calf">
     <visual><origin xyz="0 0 -0.1"/><geometry><cylinder radius="0.015" length="0.2"/></geometry><material name="dark"/></visual>
@@ -111,8 +111,8 @@
     <inertial><mass value="0.05"/><inertia ixx="0.0000125" iyy="0.0000125" izz="0.0000125" ixy="0" ixz="0" iyz="0"/></inertial>
   </link>
   <joint name="RL_hip_joint" type="revolute">
-    <parent link="base"/><child link="RL_hip"/><origin xyz="-0.15 0.08 0" rpy="0 0 0"/>
-    <axis xyz="1 0 0"/><limit lower="-0.8" upper="0.8" effort="20" velocity="20"/><dynamics damping="1.0" friction="0.1"/>
+    <parent link="base"/><child link="RL_hip"/><origin xyz="-0.15 0.1 0" rpy="0 0 0"/>
+    <axis xyz="1 0 0"/><limit lower="-0.8" upper="0.8" effort="10" velocity="20"/><dynamics damping="1.5" friction="0.1"/>
   </joint>
   <link name="RL_hip">
     <visual><origin xyz="0 0.03 0" rpy="1.5708 0 0"/><geometry><cylinder radius="0.04" length="0.06"/></geometry><material name="dark"/></visual>
@@ -121,7 +121,7 @@
   </link>
   <joint name="RL_thigh_joint" type="revolute">
     <parent link="RL_hip"/><child link="RL_thigh"/><origin xyz="0 0.07 0" rpy="0 0.7 0"/>
-    <axis xyz="0 1 0"/><limit lower="-1.5" upper="1.5" effort="20" velocity="20"/><dynamics damping="1.0" friction="0.1"/>
+    <axis xyz="0 1 0"/><limit lower="-1.5" upper="1.5" effort="15" velocity="20"/><dynamics damping="1.5" friction="0.1"/>
   </joint>
   <link name="RL_thigh">
     <visual><origin xyz="0 0 -0.1"/><geometry><box size="0.04 0.03 0.2"/></geometry><material name="grey"/></visual>
@@ -130,7 +130,7 @@
   </link>
   <joint name="RL_calf_joint" type="revolute">
     <parent link="RL_thigh"/><child link="RL_calf"/><origin xyz="0 0 -0.2" rpy="0 -1.4 0"/>
-    <axis xyz="0 1 0"/><limit lower="-1.0" upper="1.0" effort="25" velocity="20"/><dynamics damping="1.0" friction="0.1"/>
+    <axis xyz="0 1 0"/><limit lower="-1.0" upper="1.0" effort="15" velocity="20"/><dynamics damping="1.5" friction="0.1"/>
   </joint>
   <link name="RL_calf">
     <visual><origin xyz="0 0 -0.1"/><geometry><cylinder radius="0.015" length="0.2"/></geometry><material name="dark"/></visual>
