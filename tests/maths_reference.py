@@ -24,11 +24,13 @@ from conftest import SPECS
 ACT = {"relu": torch.relu, "tanh": torch.tanh}
 
 
-def make_graph(bounds, tactics, conditioning="parents", activation="relu"):
-    """A StrategyGraph over a synthetic robot: bounds = [(low, high)], tactics = [(name, indices, parents, hidden)]."""
+def make_graph(bounds, tactics, conditioning="parents"):
+    """A StrategyGraph over a synthetic robot: bounds = [(low, high)], tactics = [(name, indices, parents,
+    hidden[, activation])] (activation relu unless given)."""
     robot = RobotModel("synthetic", [Actuator(i, f"a{i}", "", "", None, lo, hi) for i, (lo, hi) in enumerate(bounds)])
     nodes = [
-        TacticNode(n, tuple(ix), tuple(f"a{i}" for i in ix), tuple(p), tuple(h), activation) for n, ix, p, h in tactics
+        TacticNode(n, tuple(ix), tuple(f"a{i}" for i in ix), tuple(p), tuple(h), act[0] if act else "relu")
+        for n, ix, p, h, *act in tactics
     ]
     return StrategyGraph("synthetic", nodes, robot, conditioning)
 
@@ -42,7 +44,7 @@ def spec_graph(name: str, hidden=(16, 16), trunk: str = "separate", head_hidden=
     if key not in _GRAPHS:
         spec = bsn.load_spec(SPECS / f"{name}.yaml")
         spec.policy.hidden = list(hidden)
-        spec.policy.trunk = trunk
+        spec.policy.trunk = "".join(trunk)  # a fresh string, as parsed from YAML (not an interned literal)
         spec.policy.head_hidden = list(head_hidden)
         spec.policy.conditioning = conditioning
         _GRAPHS[key] = (bsn.resolve(spec), spec.policy)
@@ -103,6 +105,30 @@ def tactic_slots(graph: StrategyGraph, trunk: str) -> dict[str, Slot]:
     return slots
 
 
+def check_layout(actor, policy) -> dict[str, Slot]:
+    """Every network has the layer sizes the spec asks for (the brute force reads whatever is stored,
+    so a wrong size would otherwise go unseen): the shared encoder obs -> hidden, each tactic's MLP
+    (obs or features, + its conditioning inputs) -> its hidden sizes (or head_hidden) -> 2 x out_max."""
+    graph, shared = actor.graph, policy.trunk == "shared"
+    slots = tactic_slots(graph, policy.trunk)
+    assert len(actor.blocks) == 1 + max(s.block for s in slots.values()), "block layout changed"
+
+    def sizes(ens):
+        return [tuple(ens.w_shared.shape[:1]) + (ens.b_in.shape[-1],)] + [tuple(w.shape[1:]) for w in ens.weights]
+
+    if shared:
+        h = tuple(policy.hidden)
+        assert actor.encoder.n == 1 and sizes(actor.encoder) == list(zip((actor.obs_dim, *h[:-1]), h, strict=True))
+    for name, slot in slots.items():
+        block, node = actor.blocks[slot.block], graph.node(name)
+        layers = tuple(policy.head_hidden) if shared else node.hidden
+        widths = ((policy.hidden[-1] if shared else actor.obs_dim), *layers, 2 * slot.out_max)
+        assert sizes(block) == list(zip(widths[:-1], widths[1:], strict=True)), name
+        assert block.w_shared.shape[1] == block.n * layers[0]
+        assert (block.w_member.shape[1] if block.w_member is not None else 0) >= graph.conditioning_dim(name)
+    return slots
+
+
 def reference_sample(actor, policy, obs: torch.Tensor, eps: torch.Tensor, deterministic: bool = False):
     """A reparameterised sample and its log-densities, one tactic at a time in topological order.
 
@@ -111,8 +137,7 @@ def reference_sample(actor, policy, obs: torch.Tensor, eps: torch.Tensor, determ
     action a = centre + half_range * tanh(x), x ~ N(mean, std): torch's Normal and TanhTransform,
     minus log(half_range)."""
     graph = actor.graph
-    slots = tactic_slots(graph, policy.trunk)
-    assert len(actor.blocks) == 1 + max(s.block for s in slots.values()), "block layout changed"
+    slots = check_layout(actor, policy)
     if policy.trunk == "shared":
         context = ACT[policy.activation](member_mlp(actor.encoder, 0, obs, act=ACT[policy.activation]))
         head_act = ACT[policy.activation]

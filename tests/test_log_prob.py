@@ -6,6 +6,7 @@ log of the action scale, so a wrong term in bsn's batched, padded computation sh
 """
 
 import math
+from types import SimpleNamespace
 
 import pytest
 import torch
@@ -13,7 +14,7 @@ from torch import nn
 from torch.distributions import Normal
 
 from bsn.policy.actor import FactorizedActor, build_actor
-from maths_reference import make_graph, reference_sample, spec_graph
+from maths_reference import make_graph, reference_sample, spec_graph, tactic_slots
 
 torch.set_num_threads(1)
 
@@ -33,12 +34,13 @@ SYNTHETIC = {
         ],
         "parents",
     ),
-    # mixed layer sizes within a level and conditioning on all ancestors
+    # mixed layer sizes and activations within a level (c: tanh, its own block; the actor's own
+    # activation argument stays relu), conditioning on all ancestors
     "ancestors": (
         [
             ("a", [0, 1], [], (16,)),
             ("b", [2], ["a"], (16, 16)),
-            ("c", [3, 4], ["a"], (8,)),
+            ("c", [3, 4], ["a"], (8,), "tanh"),
             ("d", [5], ["b"], (16, 16)),
         ],
         "ancestors",
@@ -46,23 +48,27 @@ SYNTHETIC = {
 }
 
 
-def synthetic_actor(case: str, log_std=(-5.0, 2.0)):
+def synthetic_actor(case: str, log_std=(-5.0, 2.0), trunk="separate"):
     tactics, conditioning = SYNTHETIC[case]
     graph = make_graph(ODD_BOUNDS, tactics, conditioning)
-    policy = _Policy(log_std_min=log_std[0], log_std_max=log_std[1])
+    policy = SimpleNamespace(
+        trunk=trunk, activation="relu", hidden=(16, 12), head_hidden=(8,), log_std_min=log_std[0], log_std_max=log_std[1]
+    )
     torch.manual_seed(4)
-    return FactorizedActor(graph, 7, log_std_min=log_std[0], log_std_max=log_std[1]), policy
+    actor = FactorizedActor(
+        graph,
+        7,
+        trunk="".join(trunk),  # not an interned literal
+        hidden=policy.hidden,
+        head_hidden=policy.head_hidden,
+        log_std_min=log_std[0],
+        log_std_max=log_std[1],
+    )
+    return actor, policy
 
 
-class _Policy:
-    trunk, activation = "separate", "relu"
-
-    def __init__(self, log_std_min=-5.0, log_std_max=2.0):
-        self.log_std_min, self.log_std_max = log_std_min, log_std_max
-
-
-def spec_actor(name: str, trunk: str = "separate", obs_dim: int = 9):
-    graph, policy = spec_graph(name, trunk=trunk)
+def spec_actor(name: str, trunk: str = "separate", obs_dim: int = 9, hidden=(16, 16)):
+    graph, policy = spec_graph(name, hidden=hidden, trunk=trunk)
     torch.manual_seed(3)
     actor = build_actor(graph, obs_dim, policy)
     # Random log-std heads and biases: at init the outputs sit near 0; spread them over the clamp range.
@@ -77,9 +83,13 @@ ACTORS = {
     "walker2d_5p": lambda: spec_actor("walker2d_5p"),
     "humanoid_5p": lambda: spec_actor("humanoid_5p"),  # padded outputs: legs 4 wide, arms 3, one block
     "humanoid_5p-shared": lambda: spec_actor("humanoid_5p", trunk="shared"),
+    # a shared encoder whose feature width differs from its first layer's
+    "walker2d_5p-shared-uneven": lambda: spec_actor("walker2d_5p", trunk="shared", hidden=(16, 12, 10)),
     "hopper_1p": lambda: spec_actor("hopper_1p"),
     "padded": lambda: synthetic_actor("padded"),
     "ancestors": lambda: synthetic_actor("ancestors", log_std=(-3.0, 0.5)),
+    # shared trunk: every head uses the actor's activation (relu), whatever a tactic's own says (c: tanh)
+    "ancestors-shared": lambda: synthetic_actor("ancestors", trunk="shared"),
 }
 
 
@@ -242,3 +252,23 @@ def test_one_node_graph_equals_a_plain_sac_actor_with_the_same_weights():
     grads_bsn = torch.autograd.grad((0.2 * out.log_prob - bsn_actor.to_env(out.action) @ q_w).mean(), block.w_shared)
     grads_sac = torch.autograd.grad((0.2 * log_prob - action @ q_w).mean(), sac.fc1.weight)
     torch.testing.assert_close(grads_bsn[0], grads_sac[0].T, rtol=1e-4, atol=1e-6)
+
+
+def test_an_actuator_without_range_is_refused():
+    """high == low would make log(half_range) -inf: refused like unbounded actuators."""
+    with pytest.raises(ValueError, match="high > low"):
+        FactorizedActor(make_graph([(-1.0, 1.0), (0.5, 0.5)], [("a", [0, 1], [], (8,))]), 3)
+
+
+def test_each_tactic_is_initialised_like_an_nn_linear_with_its_own_fan_in():
+    """U(-1/sqrt(fan_in), 1/sqrt(fan_in)) with fan_in = observation + that tactic's conditioning inputs
+    (not the padded width): c in the 'padded' graph reads 2 parents' actions, b one, both in one block."""
+    actor, _ = synthetic_actor("padded")
+    slots = tactic_slots(actor.graph, "separate")
+    assert slots["b"].block == slots["c"].block and (slots["b"].member, slots["c"].member) == (0, 1)
+    block = actor.blocks[slots["b"].block]
+    h0 = block.b_in.shape[-1]
+    for k, n_cond in enumerate([1, 2]):  # b, c
+        bound = 1.0 / math.sqrt(actor.obs_dim + n_cond)
+        first = torch.cat([block.w_shared[:, k * h0 : (k + 1) * h0].flatten(), block.w_member[k, :n_cond].flatten()])
+        assert first.abs().max() <= bound and first.abs().max() > 0.9 * bound
