@@ -12,6 +12,7 @@ import pytest
 import torch
 
 from bsn.runs import checkpoint
+from bsn.runs.run_dir import read_csv
 from bsn.training import envs
 from bsn.training.trainer import train
 
@@ -26,7 +27,7 @@ tactics:
 train:
   critic_hidden: [8, 8]
   batch_size: 16
-  learning_starts: 1000
+  learning_starts: 18
   eval_every: 1000
   eval_episodes: 1
   checkpoint_every: 1000
@@ -34,7 +35,7 @@ train:
 
 # (how the episode ends, its length): episode 0 terminates, 1 is cut by the time limit, 2 runs on
 SCRIPT = [("terminated", 3), ("truncated", 4), ("running", 100)]
-STEPS = 12
+STEPS = 20  # updates at steps 18, 19 and 20
 
 
 class ScriptedEnv(gym.Env):
@@ -64,7 +65,7 @@ class ScriptedEnv(gym.Env):
 
 @pytest.mark.parametrize(
     "overrides, bootstrap",
-    [({}, True), ({"bootstrap_on_truncation": False}, False), ({"preset": "paper", "learning_starts": 1000}, False)],
+    [({}, True), ({"bootstrap_on_truncation": False}, False), ({"preset": "paper", "learning_starts": 18}, False)],
     ids=["default", "no-bootstrap", "paper"],
 )
 def test_termination_and_truncation_are_stored_apart(write_spec, tmp_path, monkeypatch, overrides, bootstrap):
@@ -99,8 +100,19 @@ def test_termination_and_truncation_are_stored_apart(write_spec, tmp_path, monke
     assert torch.equal(buf["next_obs"], next_obs)  # the final observation at both kinds of end
     assert torch.equal(buf["reward"], reward)
     assert torch.equal(buf["done"], done)
-    assert state["episodes"] == 2 and state["updates"] == 0
+    assert state["episodes"] == 2 and state["updates"] == 3
     # The buffer holds normalised actions in [-1, 1]; the env was given centre + half_range * u (+-3 here).
     env_actions = torch.tensor(np.array(made[0].actions), dtype=torch.float32)
     torch.testing.assert_close(env_actions, 3.0 * buf["action"])
     assert buf["action"].abs().max() <= 1.0 and env_actions.abs().max() > buf["action"].abs().max()
+    # Warm-up (random_steps, 5,000 by default; 0 in the paper preset): uniform actions in [-1, 1] from
+    # the run's seeded generator, one draw per step; afterwards the policy's.
+    uniform = torch.tensor(np.random.default_rng(0).uniform(-1.0, 1.0, (STEPS, 1)), dtype=torch.float32)
+    if "preset" in overrides:
+        assert not set(buf["action"].flatten().tolist()) & set(uniform.flatten().tolist())
+    else:
+        assert torch.equal(buf["action"], uniform)
+    # The episode in progress (episode 2, 13 steps in) and the finished ones' mean return in the log.
+    assert state["episode"] == [sum(20.0 + t for t in range(1, 14)), 13]
+    (row,) = [r for r in read_csv(result.run_dir / "metrics.csv") if int(r["step"]) == STEPS]
+    assert float(row["charts/episode_return"]) == (1 + 2 + 3 + 11 + 12 + 13 + 14) / 2 and int(row["episodes"]) == 2
