@@ -66,6 +66,12 @@ def make_agent(spec_name, trunk, train):
     cfg = train_config(critic_hidden=[16, 16], **LR, **train)
     torch.manual_seed(0)
     agent = BSACAgent(graph, OBS_DIM, policy, cfg)
+    # twin Q(s, a) and one V(s), each with the critic's hidden sizes
+    widths = [(OBS_DIM + graph.action_dim, 16), (16, 16), (16, 1)]
+    for net, n in ((agent.critic.net, 2), (agent.value.net if agent.value else None, 1)):
+        if net is not None:
+            shapes = [(net.w_shared.shape[0], net.b_in.shape[-1])] + [tuple(w.shape[1:]) for w in net.weights]
+            assert net.n == n and shapes == (widths if n == 2 else [(OBS_DIM, 16), *widths[1:]])
     with torch.no_grad():
         # Targets that differ from the online networks, so that reading one for the other shows.
         for target in (agent.critic_target, agent.value_target):
