@@ -155,7 +155,10 @@ def reference_sample(actor, policy, obs: torch.Tensor, eps: torch.Tensor, determ
         out = member_mlp(actor.blocks[slot.block], slot.member, context, cond, act=act)
         d = node.action_dim
         mean, raw = out[:, :d], out[:, slot.out_max : slot.out_max + d]
-        log_std = lo + (hi - lo) * (torch.tanh(raw) + 1) / 2
+        if policy.std == "clamped":  # the BSAC authors' head: the std itself, clamped to [1e-6, 1]
+            log_std = torch.clamp(raw, min=1e-6, max=1.0).log()
+        else:  # a tanh-squashed log-std in [lo, hi]
+            log_std = lo + (hi - lo) * (torch.tanh(raw) + 1) / 2
         idx = list(node.action_indices)
         x = mean if deterministic else mean + log_std.exp() * eps[:, idx]
         u = torch.tanh(x)

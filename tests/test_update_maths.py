@@ -58,11 +58,15 @@ CASES = {
         "separate",
         {"preset": "paper", "alpha": "auto", "temperature": "per_node", "reward_scale": 3.0},
     ),
+    # the authors' actor head (std clamped to [1e-6, 1]) in both update orders
+    "hopper_3p-paper-clamped_std": ("hopper_3p", "separate", {"preset": "paper"}, {"std": "clamped"}),
 }
 
 
-def make_agent(spec_name, trunk, train):
+def make_agent(spec_name, trunk, train, policy_fields=None):
     graph, policy = spec_graph(spec_name, trunk=trunk)
+    for key, value in (policy_fields or {}).items():
+        setattr(policy, key, value)
     cfg = train_config(critic_hidden=[16, 16], **LR, **train)
     torch.manual_seed(0)
     agent = BSACAgent(graph, OBS_DIM, policy, cfg)
@@ -80,7 +84,10 @@ def make_agent(spec_name, trunk, train):
         if agent.log_alpha.numel() > 1:  # distinct temperatures per tactic
             agent.log_alpha.copy_(torch.linspace(-1.0, 0.5, agent.log_alpha.numel()))
         for block in agent.actor.blocks:  # log-stds spread over their range, not all near the centre
-            block.biases[-1].normal_(0.0, 1.0)
+            if policy.std == "clamped":  # stds spread over (0, 1), inside the clamp
+                block.biases[-1].uniform_(0.05, 0.95)
+            else:
+                block.biases[-1].normal_(0.0, 1.0)
     return agent, policy
 
 
@@ -105,7 +112,8 @@ def reference_step(before: BSACAgent, policy, batch, calls, critic_after):
     """The losses of one update from the formulas, on the networks of `before`.
 
     Returns ({parameter name: reference gradient}, {metric: value}). `critic_after` is the critic
-    after its own step, which the actor loss must read (it is checked separately)."""
+    after its own step, which the actor loss must read (it is checked separately), unless the
+    update order is the authors' (`actor_first`): then the actor reads the critic before its step."""
     cfg = before.cfg
     m = len(before.actor.graph)
     alpha = before.log_alpha.detach().exp()
@@ -151,7 +159,7 @@ def reference_step(before: BSACAgent, policy, batch, calls, critic_after):
         metrics["losses/value"] = v_loss = v_loss.item()
     # Actor: E_s[E(s) - min_k Q_k(s, a)], a reparameterised through every tactic, alpha a constant.
     action, lp, _, _ = reference_sample(before.actor, policy, batch.obs, by_role["actor"][0])
-    q_pi = q_values(critic_after, batch.obs, action)
+    q_pi = q_values(critic_after if cfg.update_order == "critics_first" else before.critic, batch.obs, action)
     a_loss = (entropy_weighting(lp, alpha, cfg.entropy) - torch.minimum(q_pi[0], q_pi[1])).mean()
     actor_params = dict(before.actor.named_parameters())
     for (name, _), g in zip(actor_params.items(), torch.autograd.grad(a_loss, list(actor_params.values())), strict=True):
@@ -194,8 +202,8 @@ def lr_of(cfg, name):
 
 @pytest.mark.parametrize("case", CASES)
 def test_update_equals_the_reference_step(case):
-    spec_name, trunk, train = CASES[case]
-    agent, policy = make_agent(spec_name, trunk, train)
+    spec_name, trunk, train, *policy_fields = CASES[case]
+    agent, policy = make_agent(spec_name, trunk, train, *policy_fields)
     cfg = agent.cfg
     params = {k: v for k, v in agent.named_parameters() if v.requires_grad}
     assert ("log_alpha" in params) == (cfg.alpha == "auto")
