@@ -155,7 +155,7 @@ def reference_sample(actor, policy, obs: torch.Tensor, eps: torch.Tensor, determ
         out = member_mlp(actor.blocks[slot.block], slot.member, context, cond, act=act)
         d = node.action_dim
         mean, raw = out[:, :d], out[:, slot.out_max : slot.out_max + d]
-        if policy.std == "clamped":  # the BSAC authors' head: the std itself, clamped to [1e-6, 1]
+        if getattr(policy, "std", "log_std") == "clamped":  # the authors' head: the std itself, in [1e-6, 1]
             log_std = torch.clamp(raw, min=1e-6, max=1.0).log()
         else:  # a tanh-squashed log-std in [lo, hi]
             log_std = lo + (hi - lo) * (torch.tanh(raw) + 1) / 2

@@ -52,7 +52,12 @@ def synthetic_actor(case: str, log_std=(-5.0, 2.0), trunk="separate"):
     tactics, conditioning = SYNTHETIC[case]
     graph = make_graph(ODD_BOUNDS, tactics, conditioning)
     policy = SimpleNamespace(
-        trunk=trunk, activation="relu", hidden=(16, 12), head_hidden=(8,), log_std_min=log_std[0], log_std_max=log_std[1]
+        trunk=trunk,
+        activation="relu",
+        hidden=(16, 12),
+        head_hidden=(8,),
+        log_std_min=log_std[0],
+        log_std_max=log_std[1],
     )
     torch.manual_seed(4)
     actor = FactorizedActor(

@@ -60,7 +60,13 @@ class ScriptedEnv(gym.Env):
         self.t += 1
         kind, length = SCRIPT[min(self.episode, len(SCRIPT) - 1)]
         ended = self.t == length
-        return self._obs(), float(10 * self.episode + self.t), ended and kind == "terminated", ended and kind == "truncated", {}
+        return (
+            self._obs(),
+            float(10 * self.episode + self.t),
+            ended and kind == "terminated",
+            ended and kind == "truncated",
+            {},
+        )
 
 
 @pytest.mark.parametrize(

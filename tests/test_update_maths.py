@@ -65,8 +65,7 @@ CASES = {
 
 def make_agent(spec_name, trunk, train, policy_fields=None):
     graph, policy = spec_graph(spec_name, trunk=trunk)
-    for key, value in (policy_fields or {}).items():
-        setattr(policy, key, value)
+    policy = policy.model_copy(update=policy_fields or {})  # never change a spec other tests share
     cfg = train_config(critic_hidden=[16, 16], **LR, **train)
     torch.manual_seed(0)
     agent = BSACAgent(graph, OBS_DIM, policy, cfg)
@@ -142,7 +141,9 @@ def reference_step(before: BSACAgent, policy, batch, calls, critic_after):
     q = q_values(before.critic, batch.obs, batch.action)
     q_loss = sum(((q[k] - y) ** 2).mean() for k in range(2))
     critic_params = dict(before.critic.named_parameters())
-    for (name, _), g in zip(critic_params.items(), torch.autograd.grad(q_loss, list(critic_params.values())), strict=True):
+    for (name, _), g in zip(
+        critic_params.items(), torch.autograd.grad(q_loss, list(critic_params.values())), strict=True
+    ):
         grads[f"critic.{name}"] = g
     metrics["losses/critic"], metrics["charts/q_mean"] = q_loss.item(), q.mean().item()
     v_loss = 0.0
@@ -154,7 +155,9 @@ def reference_step(before: BSACAgent, policy, batch, calls, critic_after):
             v_target = torch.minimum(q_v[0], q_v[1]) - entropy_weighting(lp_v, alpha, cfg.entropy)
         v_loss = ((v_value(before.value, batch.obs) - v_target) ** 2).mean()
         value_params = dict(before.value.named_parameters())
-        for (name, _), g in zip(value_params.items(), torch.autograd.grad(v_loss, list(value_params.values())), strict=True):
+        for (name, _), g in zip(
+            value_params.items(), torch.autograd.grad(v_loss, list(value_params.values())), strict=True
+        ):
             grads[f"value.{name}"] = g
         metrics["losses/value"] = v_loss = v_loss.item()
     # Actor: E_s[E(s) - min_k Q_k(s, a)], a reparameterised through every tactic, alpha a constant.
@@ -162,7 +165,9 @@ def reference_step(before: BSACAgent, policy, batch, calls, critic_after):
     q_pi = q_values(critic_after if cfg.update_order == "critics_first" else before.critic, batch.obs, action)
     a_loss = (entropy_weighting(lp, alpha, cfg.entropy) - torch.minimum(q_pi[0], q_pi[1])).mean()
     actor_params = dict(before.actor.named_parameters())
-    for (name, _), g in zip(actor_params.items(), torch.autograd.grad(a_loss, list(actor_params.values())), strict=True):
+    for (name, _), g in zip(
+        actor_params.items(), torch.autograd.grad(a_loss, list(actor_params.values())), strict=True
+    ):
         grads[f"actor.{name}"] = g
     metrics["losses/actor"] = a_loss.item()
     metrics["charts/log_prob"] = lp.sum(0).mean().item()
