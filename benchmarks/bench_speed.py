@@ -225,7 +225,10 @@ def part1(args, device: str, bf16: bool) -> None:
             if label not in rates:
                 continue
             saved = 1 / rates[f"bsn {name}, eager"] - 1 / rates[label]  # seconds per step
-            paid = runners[label].first_update_s
+            # The first runner of a configuration compiles it; later ones with the same graph (the
+            # defaults row resolves to one of these) reuse dynamo's cache: take the largest first update.
+            same = [r for r in runners.values() if isinstance(r, BsnRunner) and r.runtime == runners[label].runtime]
+            paid = max(r.first_update_s for r in same if r.trainer.spec.name == name)
             breakeven = f"{paid / saved:,.0f} updates" if saved > 0 else "never (no faster)"
             print(f"break-even of {label} against eager float32: {breakeven} ({paid:.1f} s to compile)")
 
