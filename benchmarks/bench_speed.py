@@ -227,7 +227,8 @@ def part1(args, device: str, bf16: bool) -> None:
             saved = 1 / rates[f"bsn {name}, eager"] - 1 / rates[label]  # seconds per step
             # The first runner of a configuration compiles it; later ones with the same graph (the
             # defaults row resolves to one of these) reuse dynamo's cache: take the largest first update.
-            same = [r for r in runners.values() if isinstance(r, BsnRunner) and r.runtime == runners[label].runtime]
+            mode_of = lambda r: (r.runtime.compile, r.runtime.precision)  # noqa: E731
+            same = [r for r in runners.values() if isinstance(r, BsnRunner) and mode_of(r) == mode_of(runners[label])]
             paid = max(r.first_update_s for r in same if r.trainer.spec.name == name)
             breakeven = f"{paid / saved:,.0f} updates" if saved > 0 else "never (no faster)"
             print(f"break-even of {label} against eager float32: {breakeven} ({paid:.1f} s to compile)")
