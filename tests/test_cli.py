@@ -96,4 +96,4 @@ def test_train_rejects_an_mjcf_robot_clearly(write_spec):
         f"name: arm\nrobot: {{mjcf: {FIXTURES / 'arm_tendon.xml'}}}\ntactics:\n  - {{name: all, actuators: ['0..4']}}\n"
     )
     result = runner.invoke(app, ["train", str(spec), "--steps", "10", "--no-progress"])
-    assert result.exit_code == 1 and "training needs a Gymnasium environment" in result.stderr
+    assert result.exit_code == 1 and "training needs a reward: give the robot a task" in result.stderr
