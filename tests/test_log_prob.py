@@ -254,10 +254,11 @@ def test_one_node_graph_equals_a_plain_sac_actor_with_the_same_weights():
     torch.testing.assert_close(grads_bsn[0], grads_sac[0].T, rtol=1e-4, atol=1e-6)
 
 
-def test_an_actuator_without_range_is_refused():
-    """high == low would make log(half_range) -inf: refused like unbounded actuators."""
+@pytest.mark.parametrize("bounds", [(0.5, 0.5), (1.0, -1.0)], ids=["empty", "inverted"])
+def test_an_actuator_without_a_positive_range_is_refused(bounds):
+    """high <= low would make log(half_range) -inf or NaN: refused like unbounded actuators."""
     with pytest.raises(ValueError, match="high > low"):
-        FactorizedActor(make_graph([(-1.0, 1.0), (0.5, 0.5)], [("a", [0, 1], [], (8,))]), 3)
+        FactorizedActor(make_graph([(-1.0, 1.0), bounds], [("a", [0, 1], [], (8,))]), 3)
 
 
 def test_each_tactic_is_initialised_like_an_nn_linear_with_its_own_fan_in():

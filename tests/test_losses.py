@@ -66,6 +66,11 @@ ALPHAS = {
 }
 
 
+def fresh(text: str) -> str:
+    """An equal string that is not the interned literal (as one read from a file would be)."""
+    return "".join(list(text))
+
+
 def entropy_by_hand(node_lp, alpha, aggregation):
     """E(s_b): sum_i alpha_i log pi_i(b), divided by m for 'mean'."""
     out = torch.zeros(B)
@@ -83,7 +88,7 @@ def entropy_by_hand(node_lp, alpha, aggregation):
 def test_entropy_term(aggregation, temperature):
     _, node_lp, _, _ = data()
     alpha = ALPHAS[temperature]
-    got = losses.entropy_term(node_lp, alpha, aggregation)
+    got = losses.entropy_term(node_lp, alpha, fresh(aggregation))
     torch.testing.assert_close(got, entropy_by_hand(node_lp, alpha, aggregation))
 
 
@@ -93,7 +98,7 @@ def test_q_target_is_the_soft_bellman_target_on_the_next_state(aggregation, temp
     batch, node_lp, q_next, _ = data(1)
     alpha = ALPHAS[temperature]
     actor, critic = StubActor(node_lp), StubCritic(q_next)
-    y = losses.q_target(batch, actor, critic, alpha, GAMMA, SCALE, aggregation)
+    y = losses.q_target(batch, actor, critic, alpha, GAMMA, SCALE, fresh(aggregation))
     assert actor.seen[0] is batch.next_obs and critic.seen[0][0] is batch.next_obs
     assert torch.equal(critic.seen[0][1], torch.full((B, 2), 0.25))  # Q' at the sampled next action
     e = entropy_by_hand(node_lp, alpha, aggregation)
@@ -153,7 +158,7 @@ def test_value_loss_regresses_v_on_min_q_minus_the_entropy_term(aggregation, tem
         return v
 
     actor, critic = StubActor(node_lp), StubCritic(q)
-    loss = losses.value_loss(value, critic, actor, batch.obs, alpha, aggregation)
+    loss = losses.value_loss(value, critic, actor, batch.obs, alpha, fresh(aggregation))
     assert actor.seen == [batch.obs] and seen == [batch.obs] and critic.seen[0][0] is batch.obs
     e = entropy_by_hand(node_lp, alpha, aggregation)
     target = torch.stack([min(q[0, b], q[1, b]) - e[b] for b in range(B)])
@@ -170,7 +175,7 @@ def test_actor_loss_and_its_gradients(aggregation, temperature):
     node_lp = node_lp.clone().requires_grad_(True)
     q_pi = q.min(0).values.clone().requires_grad_(True)
     pi = SimpleNamespace(node_log_prob=node_lp, log_prob=node_lp.sum(0), action=None)
-    loss = losses.actor_loss(pi, q_pi, alpha, aggregation)
+    loss = losses.actor_loss(pi, q_pi, alpha, fresh(aggregation))
     e = entropy_by_hand(node_lp, alpha, aggregation)
     torch.testing.assert_close(loss, sum(e[b] - q_pi[b] for b in range(B)) / B)
     d_lp, d_q = torch.autograd.grad(loss, [node_lp, q_pi])

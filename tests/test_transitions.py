@@ -14,7 +14,10 @@ import torch
 from bsn.runs import checkpoint
 from bsn.runs.run_dir import read_csv
 from bsn.training import envs
-from bsn.training.trainer import train
+from bsn.graph.resolve import resolve
+from bsn.spec.models import load_spec
+from bsn.training.agent import BSACAgent
+from bsn.training.trainer import apply_overrides, train
 
 torch.set_num_threads(1)
 
@@ -65,7 +68,11 @@ class ScriptedEnv(gym.Env):
 
 @pytest.mark.parametrize(
     "overrides, bootstrap",
-    [({}, True), ({"bootstrap_on_truncation": False}, False), ({"preset": "paper", "learning_starts": 18}, False)],
+    [
+        ({"learning_starts": 16}, True),  # = batch_size: updates from step 16
+        ({"bootstrap_on_truncation": False}, False),  # learning_starts 18 > batch_size 16: from step 18
+        ({"preset": "paper", "learning_starts": 18}, False),
+    ],
     ids=["default", "no-bootstrap", "paper"],
 )
 def test_termination_and_truncation_are_stored_apart(write_spec, tmp_path, monkeypatch, overrides, bootstrap):
@@ -100,7 +107,9 @@ def test_termination_and_truncation_are_stored_apart(write_spec, tmp_path, monke
     assert torch.equal(buf["next_obs"], next_obs)  # the final observation at both kinds of end
     assert torch.equal(buf["reward"], reward)
     assert torch.equal(buf["done"], done)
-    assert state["episodes"] == 2 and state["updates"] == 3
+    # an update at every step from max(learning_starts, batch_size) on (the buffer fills one row a step)
+    starts = overrides.get("learning_starts", 18)
+    assert state["episodes"] == 2 and state["updates"] == STEPS - starts + 1
     # The buffer holds normalised actions in [-1, 1]; the env was given centre + half_range * u (+-3 here).
     env_actions = torch.tensor(np.array(made[0].actions), dtype=torch.float32)
     torch.testing.assert_close(env_actions, 3.0 * buf["action"])
@@ -110,6 +119,13 @@ def test_termination_and_truncation_are_stored_apart(write_spec, tmp_path, monke
     uniform = torch.tensor(np.random.default_rng(0).uniform(-1.0, 1.0, (STEPS, 1)), dtype=torch.float32)
     if "preset" in overrides:
         assert not set(buf["action"].flatten().tolist()) & set(uniform.flatten().tolist())
+        # The policy's stochastic action on the current observation: the agent as the trainer builds it
+        # (torch seeded with the run's seed), sampled once per step, until the first update (step 18).
+        spec = apply_overrides(load_spec(tmp_path / "spec.yaml"), {**overrides, "total_steps": STEPS})
+        torch.manual_seed(0)
+        agent = BSACAgent(resolve(spec), 3, spec.policy, spec.train)
+        want = torch.cat([agent.actor.act(o.view(1, 3), deterministic=False) for o in obs[:starts]])
+        torch.testing.assert_close(buf["action"][:starts], want)
     else:
         assert torch.equal(buf["action"], uniform)
     # The episode in progress (episode 2, 13 steps in) and the finished ones' mean return in the log.
