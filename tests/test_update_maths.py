@@ -249,3 +249,20 @@ def test_update_equals_the_reference_step(case):
         assert set(want) - {"check"} == set(metrics)
         for key, value in want.items():
             assert got[key] == pytest.approx(value, rel=1e-4, abs=1e-5), key
+
+
+def test_float32_updates_are_exact_and_bfloat16_really_rounds():
+    """precision: float32 (the default) computes the brute force's values to float32 rounding; bfloat16
+    runs the wide (64+) layers in bf16, so it is off by more than that, within bf16's resolution."""
+    graph, policy = spec_graph("walker2d_5p", hidden=(64, 64))
+    g = torch.Generator().manual_seed(21)
+    obs, eps = torch.randn(64, OBS_DIM, generator=g), torch.randn(64, graph.action_dim, generator=g)
+    errors = {}
+    for precision in ("float32", "bfloat16"):
+        torch.manual_seed(0)
+        agent = BSACAgent(graph, OBS_DIM, policy, train_config(critic_hidden=[64, 64], precision=precision))
+        out = agent.actor(obs, noise=eps)
+        _, node_lp, _, _ = reference_sample(agent.actor, policy, obs, eps)
+        q, q_ref = agent.critic(obs, out.action), q_values(agent.critic, obs, out.action)
+        errors[precision] = max((out.node_log_prob - node_lp).abs().max().item(), (q - q_ref).abs().max().item())
+    assert errors["float32"] < 1e-4 < errors["bfloat16"] < 0.2, errors
