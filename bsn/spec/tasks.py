@@ -20,6 +20,7 @@ class _TaskParams(BaseModel):
 
     model_config = ConfigDict(extra="forbid", validate_default=True)
 
+    name: str = Field(description="The task: walk or reach.")
     control_dt: float = Field(
         0.02,
         gt=0,
@@ -56,12 +57,25 @@ class WalkTask(_TaskParams):
     """Move the base forward (+x) while staying upright; modelled on Gymnasium's Ant-v5."""
 
     name: Literal["walk"] = "walk"
+    control_dt: float = Field(
+        0.05,
+        gt=0,
+        description="Seconds of simulated time per environment step, 0.05 as in Ant-v5; frame_skip is "
+        "control_dt over the MuJoCo timestep, rounded (at least 1).",
+    )
+    ctrl_cost_weight: float = Field(
+        0.05,
+        ge=0,
+        description="Weight of the control cost: the sum of squared actions, each scaled to [-1, 1] over its "
+        "actuator's control range. 0.05 as in Gymnasium's tutorial for a quadruped in Ant-v5 (Ant's own 0.5 "
+        "would cost a 12-motor robot more than the healthy reward).",
+    )
     forward_weight: float = Field(1.0, description="Reward per m/s of the base's forward (+x) velocity.")
     healthy_reward: float = Field(1.0, description="Reward for every step the robot is healthy.")
     healthy_z: tuple[float, float] | None = Field(
         None,
         description="Healthy range [low, high] of the base's height above the floor, in metres (default: "
-        "0.3 to 2 times the standing height, the base's height in the start pose: fallen, not crouched).",
+        "0.2 to 2 times the standing height, the base's height in the start pose: fallen, not crouched).",
     )
     min_upright: float = Field(
         0.0,

@@ -1,0 +1,305 @@
+"""Robots from model files as training environments (bsn.tasks): walk and reach."""
+
+import os
+import re
+import warnings
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from typer.testing import CliRunner
+
+import bsn
+import bsn.tasks  # registers bsn/Walk-v0 and bsn/Reach-v0
+from bsn.errors import RobotModelError
+from bsn.graph.suggest import suggest
+from bsn.robots.urdf_model import load_urdf
+from bsn.spec.tasks import ReachTask, WalkTask
+from bsn.tasks.model import build, lowest_point
+from bsn.training import envs
+from bsn_cli.main import app
+from conftest import FIXTURES, ROOT
+
+EXAMPLES = ROOT / "examples" / "new_robot"
+QUADRUPED, ARM = EXAMPLES / "quadruped.urdf", EXAMPLES / "arm.urdf"
+runner = CliRunner()
+
+# Tiny networks and a short warm-up: a few hundred steps train in seconds.
+TINY_TRAIN = (
+    "policy: {hidden: [32, 32]}\n"
+    "train: {random_steps: 100, learning_starts: 100, batch_size: 32, eval_every: 150, eval_episodes: 1}\n"
+)
+
+
+def quadruped():
+    return gym.make("bsn/Walk-v0", model=str(QUADRUPED))
+
+
+# -- walk --------------------------------------------------------------------------------------
+
+
+def test_walk_is_a_proper_gymnasium_env():
+    env = quadruped()
+    check_env(env.unwrapped, skip_render_check=True)  # rendering: test_render_video_and_still
+    model = env.unwrapped.model
+    # A motor per actuated joint in the URDF's order, gear = the joint's effort, control range [-1, 1].
+    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(model.nu)]
+    assert names == [a.target for a in load_urdf(QUADRUPED).actuators]
+    assert list(model.actuator_gear[:3, 0]) == [10, 15, 15]
+    assert env.action_space.shape == (12,) and (env.action_space.low == -1).all()
+    assert env.observation_space.shape == (model.nq - 2 + model.nv,)  # qpos without the base's x, y
+    assert env.spec.max_episode_steps == 1000 and env.unwrapped.dt == pytest.approx(0.05)  # as Ant-v5
+    first, second = quadruped().reset(seed=3)[0], quadruped().reset(seed=3)[0]
+    assert np.array_equal(first, second) and not np.array_equal(first, quadruped().reset(seed=4)[0])
+
+
+def test_walk_starts_on_the_floor_and_defines_healthy_from_standing_height():
+    env = quadruped()
+    walk = env.unwrapped
+    assert walk.built.standing_height == pytest.approx(0.331, abs=0.002)  # hip height of the bent-knee stance
+    assert walk.healthy_z == pytest.approx((0.2 * 0.331, 2 * 0.331), abs=0.002)
+    for seed in range(3):  # the reset noise moves the joints; the robot is dropped again
+        env.reset(seed=seed)
+        mujoco.mj_kinematics(walk.model, walk.data)
+        assert lowest_point(walk.model, walk.data, walk.built.robot_geoms) == pytest.approx(0.0, abs=1e-9)
+    custom = gym.make("bsn/Walk-v0", model=str(QUADRUPED), healthy_z=(0.1, 0.5)).unwrapped
+    custom.reset(seed=0)
+    assert custom.healthy_z == (0.1, 0.5)
+
+
+def test_walk_reward_and_termination():
+    env = quadruped()
+    env.reset(seed=0)
+    _, reward, terminated, truncated, info = env.step(np.full(12, 0.5, dtype=np.float32))
+    assert not terminated and not truncated
+    assert info["reward_ctrl"] == pytest.approx(-0.05 * 12 * 0.25)  # ctrl_cost_weight * sum(a^2)
+    assert reward == pytest.approx(info["reward_forward"] + 1.0 + info["reward_ctrl"])
+    assert info["reward_forward"] == pytest.approx(info["x_velocity"])
+    walk = env.unwrapped
+    qpos, qvel = walk.data.qpos.copy(), walk.data.qvel.copy()
+    qpos[3:7] = [0, 1, 0, 0]  # upside down at a healthy height
+    walk.set_state(qpos, qvel)
+    assert walk.upright() == pytest.approx(-1.0) and not walk.is_healthy
+    _, reward, terminated, _, info = env.step(np.zeros(12, dtype=np.float32))
+    assert terminated and info["reward_survive"] == 0
+    qpos[3:7], qpos[2] = [1, 0, 0, 0], 0.05  # upright but lying on the floor
+    walk.set_state(qpos, qvel)
+    assert not walk.is_healthy
+
+
+def test_mjcf_walk_keeps_its_actuators_floor_and_free_joint():
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the fixture's mesh file is missing, on purpose
+        env = gym.make("bsn/Walk-v0", model=str(FIXTURES / "quadruped_meshes.xml"))
+    model = env.unwrapped.model
+    assert model.nu == 8 and list(env.action_space.low[:2]) == [-0.8, -1.5]  # its position actuators
+    assert int((model.geom_type == mujoco.mjtGeom.mjGEOM_PLANE).sum()) == 1  # its own floor, no second one
+    assert model.njnt == 9 and mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, 0) == "root"
+    env.reset(seed=0)
+    assert env.step(np.zeros(8, dtype=np.float32))[1] > 0  # standing still: the healthy reward
+
+
+def test_mjcf_without_free_joint_or_actuators_gets_both(tmp_path):
+    path = tmp_path / "biped.xml"
+    path.write_text("""<mujoco><worldbody><body name="pelvis" pos="0 0 1"><geom type="sphere" size="0.1"/>
+      <body name="thigh"><joint name="hip" axis="0 1 0" range="-1 1"/><geom type="capsule" fromto="0 0 0 0 0 -0.4" size="0.04"/>
+      </body></body></worldbody>
+      <keyframe><key qpos="0.3"/></keyframe></mujoco>""")
+    env = gym.make("bsn/Walk-v0", model=str(path), default_effort=7.0)
+    model = env.unwrapped.model
+    assert model.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE and model.nu == 1 and model.actuator_gear[0, 0] == 7.0
+    start = env.unwrapped.built.start_qpos
+    assert start[7] == pytest.approx(0.3)  # the keyframe's hip angle, the base dropped to the floor:
+    assert start[2] == pytest.approx(0.4 * np.cos(0.3) + 0.04)  # the capsule's tip touches it
+
+
+# -- reach -------------------------------------------------------------------------------------
+
+
+def test_reach_is_a_proper_gymnasium_env_with_reachable_targets():
+    env = gym.make("bsn/Reach-v0", model=str(ARM))
+    check_env(env.unwrapped, skip_render_check=True)
+    reach = env.unwrapped
+    assert reach.model.nq == 4 and reach.model.nu == 4  # a fixed base: no free joint
+    assert env.observation_space.shape == (4 + 4 + 3 + 3,) and env.spec.max_episode_steps == 100
+    effector_body = reach.model.site_bodyid[reach.built.end_effector]
+    assert mujoco.mj_id2name(reach.model, mujoco.mjtObj.mjOBJ_BODY, effector_body) == "tool"  # the longest chain's end
+    target = mujoco.mj_name2id(reach.model, mujoco.mjtObj.mjOBJ_BODY, "bsn_target")
+    assert (np.delete(reach.model.body_gravcomp, [0, target]) == 1).all()
+    shoulder = np.array([0, 0, 0.15])
+    targets = []
+    for seed in range(10):
+        obs, _ = env.reset(seed=seed)
+        target = obs[8:11]
+        assert np.linalg.norm(target - shoulder) <= 0.3 + 0.25 + 0.08 + 1e-6  # within the arm's reach
+        assert target[2] >= reach.built.floor_z + 0.02
+        targets.append(target)
+    assert np.ptp(np.array(targets), axis=0).min() > 0.1  # spread out
+    _, reward, terminated, _, info = env.step(np.ones(4, dtype=np.float32))
+    assert not terminated
+    assert reward == pytest.approx(-info["distance"] - 0.1 * 4)
+    assert info["distance"] == pytest.approx(np.linalg.norm(reach._end_effector() - reach._target()))
+
+
+def test_reach_end_effector_and_offset():
+    env = gym.make("bsn/Reach-v0", model=str(ARM), end_effector="forearm", end_effector_offset=(0, 0, 0.25))
+    reach = env.unwrapped
+    reach.reset(seed=0)
+    assert list(reach.built.chain) == [0, 1, 2]  # the wrist does not move the forearm
+    hand = mujoco.mj_name2id(reach.model, mujoco.mjtObj.mjOBJ_BODY, "hand")
+    assert reach._end_effector() == pytest.approx(reach.data.xpos[hand])  # the forearm's tip is the wrist
+
+
+def test_snapshot_restores_an_episode_exactly():
+    """bsn's exact resume (bsn.training.envs.snapshot) covers the reach target (a mocap body)."""
+    env = gym.make("bsn/Reach-v0", model=str(ARM))
+    env.reset(seed=1)
+    for _ in range(5):
+        env.step(np.full(4, 0.3, dtype=np.float32))
+    state = envs.snapshot(env)
+    expected = [env.step(np.full(4, -0.2, dtype=np.float32))[0] for _ in range(3)]
+    fresh = gym.make("bsn/Reach-v0", model=str(ARM))
+    fresh.reset(seed=99)
+    assert envs.restore(fresh, state)
+    assert all(np.array_equal(fresh.step(np.full(4, -0.2, dtype=np.float32))[0], e) for e in expected)
+
+
+# -- meshes and bad models ---------------------------------------------------------------------
+
+TETRA_OBJ = "v 0 0 0\nv 0.1 0 0\nv 0 0.1 0\nv 0 0 0.1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n"
+TETRA_STL = (
+    "solid t\n"
+    + "".join(
+        f"facet normal 0 0 0\nouter loop\n{''.join(f'vertex {v}' + chr(10) for v in face)}endloop\nendfacet\n"
+        for face in [
+            ("0 0 0", "0 0.1 0", "0.1 0 0"),
+            ("0 0 0", "0.1 0 0", "0 0 0.1"),
+            ("0 0 0", "0 0 0.1", "0 0.1 0"),
+            ("0.1 0 0", "0 0.1 0", "0 0 0.1"),
+        ]
+    )
+    + "endsolid t\n"
+)
+
+
+def _mesh_robot(folder, filenames):
+    links = "".join(
+        f'<link name="l{i}"><collision><geometry><mesh filename="{f}"/></geometry></collision>'
+        f'<inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>'
+        f'<joint name="j{i}" type="revolute"><parent link="{"base" if i == 0 else f"l{i - 1}"}"/><child link="l{i}"/>'
+        f'<axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="2" velocity="1"/></joint>'
+        for i, f in enumerate(filenames)
+    )
+    path = folder / "urdf" / "robot.urdf"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(f'<robot name="r"><link name="base"/>{links}</robot>')
+    return path
+
+
+WORLD_ROOTED = """<robot name="fixed"><link name="world"/><link name="base"><inertial><mass value="1"/>
+<inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+<joint name="weld" type="fixed"><parent link="world"/><child link="base"/></joint></robot>"""
+ZERO_AXIS = """<robot name="r"><link name="base"/><link name="l"><inertial><mass value="1"/>
+<inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial></link>
+<joint name="j" type="revolute"><parent link="base"/><child link="l"/><axis xyz="0 0 0"/>
+<limit lower="-1" upper="1" effort="1" velocity="1"/></joint></robot>"""
+HINGED_TO_WORLD = """<mujoco><worldbody><body name="link"><joint name="pin" axis="0 1 0"/>
+<geom type="capsule" fromto="0 0 0 0 0 1" size="0.05"/></body></worldbody></mujoco>"""
+NO_JOINTS = (
+    """<mujoco><worldbody><body name="block"><geom type="box" size="0.1 0.1 0.1"/></body></worldbody></mujoco>"""
+)
+
+
+@pytest.mark.parametrize(
+    ("file", "text", "task", "message"),
+    [
+        ("fixed.urdf", WORLD_ROOTED, "walk", "no floating base for walk: the URDF's root link is 'world'"),
+        (
+            "pin.xml",
+            HINGED_TO_WORLD,
+            "walk",
+            "no floating base for walk: body 'link' is attached to the world by joints pin (hinge)",
+        ),
+        ("block.xml", NO_JOINTS, "reach", "no chain for reach: no hinge or slide joint moves end effector 'block'"),
+        ("axis.urdf", ZERO_AXIS, "walk", "MuJoCo cannot import this URDF: axis too small"),
+        (
+            "broken.urdf",
+            "<robot name='x'><link name='a'></robot>",
+            "walk",
+            "cannot load URDF: Opening and ending tag mismatch",
+        ),
+    ],
+)
+def test_bad_models_name_the_file(tmp_path, file, text, task, message):
+    path = tmp_path / file
+    path.write_text(text)
+    with pytest.raises(RobotModelError, match="^" + re.escape(f"{path}: {message}")):
+        build(path, WalkTask() if task == "walk" else ReachTask())
+    # The CLI: one line naming the file, exit 1, no traceback; training stops the same way.
+    kind = "urdf" if file.endswith(".urdf") else "mjcf"
+    result = runner.invoke(app, ["suggest", str(path), "--task", task])
+    assert result.exit_code == 1 and str(path) in result.stderr and "Traceback" not in result.stderr
+    spec = tmp_path / "spec.yaml"
+    spec.write_text(f"name: bad\nrobot: {{{kind}: {file}, task: {task}}}\ntactics: [{{name: a, actuators: [0]}}]\n")
+    result = runner.invoke(app, ["train", str(spec), "--steps", "10", "--no-progress"])
+    assert result.exit_code == 1 and f"{file}:" in result.stderr and "Traceback" not in result.stderr
+
+
+def test_unknown_end_effector_lists_the_bodies():
+    with pytest.raises(RobotModelError, match="unknown end_effector body 'gripper'; bodies: base_link, turret"):
+        build(ARM, ReachTask(end_effector="gripper"))
+
+
+# -- the spec, suggest, validate, train --------------------------------------------------------
+
+
+def test_suggest_task_writes_a_spec_whose_actuators_are_the_env_actions(tmp_path):
+    text = suggest(urdf=QUADRUPED, task="walk", relative_to=tmp_path)
+    assert f"robot: {{urdf: {os.path.relpath(QUADRUPED, tmp_path)}, task: walk}}" in text
+    (tmp_path / "q.yaml").write_text(text)
+    graph = bsn.resolve(bsn.load_spec(tmp_path / "q.yaml"))
+    env = envs.make_training_env(bsn.load_spec(tmp_path / "q.yaml"))
+    model = env.unwrapped.model
+    assert [a.label for a in graph.robot.actuators] == [
+        mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(model.nu)
+    ]
+    assert list(graph.action_low) == list(env.action_space.low) and graph.node("hub").action_indices == (0, 3, 6, 9)
+    result = runner.invoke(app, ["suggest", str(ARM), "--task", "reach", "-o", str(tmp_path / "arm.yaml")])
+    assert result.exit_code == 0, result.stderr
+    assert runner.invoke(app, ["validate", str(tmp_path / "arm.yaml")]).exit_code == 0
+    result = runner.invoke(app, ["suggest", "Hopper-v5", "--task", "walk"])
+    assert result.exit_code == 1 and "--task builds the environment for an MJCF or URDF robot" in result.stderr
+
+
+def test_task_parameters_in_the_spec(write_spec):
+    path = write_spec(f"""
+        name: q
+        robot:
+          urdf: {QUADRUPED}
+          task: {{name: walk, forward_weight: 2.5, healthy_z: [0.2, 0.6], max_episode_steps: 300}}
+        tactics: [{{name: all, actuators: ["0..11"]}}]
+    """)
+    env = envs.make_training_env(bsn.load_spec(path))
+    assert env.spec.max_episode_steps == 300 and env.unwrapped.params.forward_weight == 2.5
+    env.reset(seed=0)
+    assert env.unwrapped.healthy_z == (0.2, 0.6)
+    bad = write_spec(path.read_text().replace("forward_weight", "forward_wieght"), "bad.yaml")
+    result = runner.invoke(app, ["validate", str(bad)])
+    assert result.exit_code == 1
+    assert f"{bad}:4:22: robot.task.forward_wieght: unknown key 'forward_wieght'; allowed here: name," in result.stderr
+    assert "forward_weight, healthy_reward" in result.stderr and "end_effector" not in result.stderr
+    schema = runner.invoke(app, ["schema"]).stdout
+    assert "Reward per m/s of the base's forward (+x) velocity." in schema and "end_effector_offset" in schema
+
+
+@pytest.mark.parametrize(("robot", "task"), [(QUADRUPED, "walk"), (ARM, "reach")])
+def test_train_a_few_hundred_steps(tmp_path, robot, task):
+    from bsn.training.trainer import train
+
+    spec = tmp_path / f"{task}.yaml"
+    spec.write_text(suggest(urdf=robot, task=task, relative_to=tmp_path) + TINY_TRAIN)
+    result = train(spec, steps=300, run_dir=tmp_path / "run", threads=1, progress=False, log=lambda *_: None)
+    assert result.step == 300 and [e["step"] for e in result.evaluations] == [150, 300]
+    assert all(np.isfinite(e["mean"]) for e in result.evaluations)
