@@ -276,6 +276,7 @@ def evaluate_run(
     device: Annotated[str, typer.Option(help="auto, cpu or cuda: where the policy runs.")] = "cpu",
 ) -> None:
     """Mean, std and every return of a run's deterministic policy over seeded episodes."""
+    _headless_gl()  # before anything below imports MuJoCo's renderer
     import numpy as np
 
     from bsn.extras import MissingExtra
@@ -284,7 +285,6 @@ def evaluate_run(
     from bsn.training.envs import EnvError
     from bsn.training.runtime import DeviceError
 
-    _headless_gl()
     try:
         result = evaluate_run(run_dir, episodes, seed, device, video, color_tactics)
     except RenderError as exc:

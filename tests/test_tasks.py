@@ -2,6 +2,8 @@
 
 import os
 import re
+import subprocess
+import sys
 import warnings
 
 import gymnasium as gym
@@ -47,8 +49,8 @@ def test_walk_is_a_proper_gymnasium_env():
     # A motor per actuated joint in the URDF's order, gear = the joint's effort, control range [-1, 1].
     names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(model.nu)]
     assert names == [a.target for a in load_urdf(QUADRUPED).actuators]
-    assert list(model.actuator_gear[:3, 0]) == [10, 15, 15]
-    assert env.action_space.shape == (12,) and (env.action_space.low == -1).all()
+    assert list(model.actuator_gear[:3, 0]) == [20, 25, 20]  # thigh, calf, thigh
+    assert env.action_space.shape == (8,) and (env.action_space.low == -1).all()
     assert env.observation_space.shape == (model.nq - 2 + model.nv,)  # qpos without the base's x, y
     assert env.spec.max_episode_steps == 1000 and env.unwrapped.dt == pytest.approx(0.05)  # as Ant-v5
     first, second = quadruped().reset(seed=3)[0], quadruped().reset(seed=3)[0]
@@ -58,8 +60,8 @@ def test_walk_is_a_proper_gymnasium_env():
 def test_walk_starts_on_the_floor_and_defines_healthy_from_standing_height():
     env = quadruped()
     walk = env.unwrapped
-    assert walk.built.standing_height == pytest.approx(0.331, abs=0.002)  # hip height of the bent-knee stance
-    assert walk.healthy_z == pytest.approx((0.2 * 0.331, 2 * 0.331), abs=0.002)
+    assert walk.built.standing_height == pytest.approx(0.393, abs=0.002)  # hip height of the bent-knee stance
+    assert walk.healthy_z == pytest.approx((0.5 * 0.393, 2 * 0.393), abs=0.002)
     for seed in range(3):  # the reset noise moves the joints; the robot is dropped again
         env.reset(seed=seed)
         mujoco.mj_kinematics(walk.model, walk.data)
@@ -72,9 +74,9 @@ def test_walk_starts_on_the_floor_and_defines_healthy_from_standing_height():
 def test_walk_reward_and_termination():
     env = quadruped()
     env.reset(seed=0)
-    _, reward, terminated, truncated, info = env.step(np.full(12, 0.5, dtype=np.float32))
+    _, reward, terminated, truncated, info = env.step(np.full(8, 0.5, dtype=np.float32))
     assert not terminated and not truncated
-    assert info["reward_ctrl"] == pytest.approx(-0.05 * 12 * 0.25)  # ctrl_cost_weight * sum(a^2)
+    assert info["reward_ctrl"] == pytest.approx(-0.05 * 8 * 0.25)  # ctrl_cost_weight * sum(a^2)
     assert reward == pytest.approx(info["reward_forward"] + 1.0 + info["reward_ctrl"])
     assert info["reward_forward"] == pytest.approx(info["x_velocity"])
     walk = env.unwrapped
@@ -82,7 +84,7 @@ def test_walk_reward_and_termination():
     qpos[3:7] = [0, 1, 0, 0]  # upside down at a healthy height
     walk.set_state(qpos, qvel)
     assert walk.upright() == pytest.approx(-1.0) and not walk.is_healthy
-    _, reward, terminated, _, info = env.step(np.zeros(12, dtype=np.float32))
+    _, reward, terminated, _, info = env.step(np.zeros(8, dtype=np.float32))
     assert terminated and info["reward_survive"] == 0
     qpos[3:7], qpos[2] = [1, 0, 0, 0], 0.05  # upright but lying on the floor
     walk.set_state(qpos, qvel)
@@ -152,6 +154,14 @@ def test_reach_end_effector_and_offset():
     assert reach._end_effector() == pytest.approx(reach.data.xpos[hand])  # the forearm's tip is the wrist
 
 
+def test_mjcf_reach_keeps_its_actuators_and_fixes_the_base():
+    built = build(FIXTURES / "arm_tendon.xml", ReachTask())
+    model = built.model
+    assert model.nu == 5 and int(mujoco.mjtJoint.mjJNT_FREE) not in model.jnt_type.tolist()  # the free joint is gone
+    effector_body = model.site_bodyid[built.end_effector]
+    assert mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, effector_body) == "lower"
+
+
 def test_snapshot_restores_an_episode_exactly():
     """bsn's exact resume (bsn.training.envs.snapshot) covers the reach target (a mocap body)."""
     env = gym.make("bsn/Reach-v0", model=str(ARM))
@@ -196,6 +206,20 @@ def _mesh_robot(folder, filenames):
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(f'<robot name="r"><link name="base"/>{links}</robot>')
     return path
+
+
+def test_urdf_meshes_are_found_read_or_replaced(tmp_path):
+    package = tmp_path / "my_robot_description"
+    (package / "meshes").mkdir(parents=True)
+    (package / "meshes" / "a.obj").write_text(TETRA_OBJ)
+    (package / "meshes" / "b.stl").write_text(TETRA_STL)  # ASCII STL: MuJoCo cannot decode it, trimesh can
+    path = _mesh_robot(package, ["package://my_robot_description/meshes/a.obj", "../meshes/b.stl", "gone.dae"])
+    with pytest.warns(UserWarning, match=r"replaced by 1 cm spheres: gone.dae"):
+        built = build(path, ReachTask())
+    model = built.model
+    assert model.nmesh == 2 and model.mesh_vertnum.tolist() == [4, 12]  # the STL: 4 triangles, corners unshared
+    kinds = [int(model.geom_type[g]) for g in range(model.ngeom) if model.geom_bodyid[g] > 0 and model.geom_contype[g]]
+    assert kinds == [mujoco.mjtGeom.mjGEOM_MESH, mujoco.mjtGeom.mjGEOM_MESH, mujoco.mjtGeom.mjGEOM_SPHERE]
 
 
 WORLD_ROOTED = """<robot name="fixed"><link name="world"/><link name="base"><inertial><mass value="1"/>
@@ -265,7 +289,7 @@ def test_suggest_task_writes_a_spec_whose_actuators_are_the_env_actions(tmp_path
     assert [a.label for a in graph.robot.actuators] == [
         mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_ACTUATOR, i) for i in range(model.nu)
     ]
-    assert list(graph.action_low) == list(env.action_space.low) and graph.node("hub").action_indices == (0, 3, 6, 9)
+    assert list(graph.action_low) == list(env.action_space.low) and graph.node("hub").action_indices == (0, 2, 4, 6)
     result = runner.invoke(app, ["suggest", str(ARM), "--task", "reach", "-o", str(tmp_path / "arm.yaml")])
     assert result.exit_code == 0, result.stderr
     assert runner.invoke(app, ["validate", str(tmp_path / "arm.yaml")]).exit_code == 0
@@ -279,7 +303,7 @@ def test_task_parameters_in_the_spec(write_spec):
         robot:
           urdf: {QUADRUPED}
           task: {{name: walk, forward_weight: 2.5, healthy_z: [0.2, 0.6], max_episode_steps: 300}}
-        tactics: [{{name: all, actuators: ["0..11"]}}]
+        tactics: [{{name: all, actuators: ["0..7"]}}]
     """)
     env = envs.make_training_env(bsn.load_spec(path))
     assert env.spec.max_episode_steps == 300 and env.unwrapped.params.forward_weight == 2.5
@@ -303,3 +327,34 @@ def test_train_a_few_hundred_steps(tmp_path, robot, task):
     result = train(spec, steps=300, run_dir=tmp_path / "run", threads=1, progress=False, log=lambda *_: None)
     assert result.step == 300 and [e["step"] for e in result.evaluations] == [150, 300]
     assert all(np.isfinite(e["mean"]) for e in result.evaluations)
+
+
+def test_render_video_and_still(tmp_path):
+    """rgb_array rendering, `bsn draw --render` and `bsn eval --video` for a URDF robot (offscreen EGL)."""
+    from bsn.training.trainer import train
+
+    spec = tmp_path / "quadruped.yaml"
+    spec.write_text(suggest(urdf=QUADRUPED, task="walk", relative_to=tmp_path) + TINY_TRAIN)
+    train(spec, steps=150, run_dir=tmp_path / "run", threads=1, progress=False, log=lambda *_: None)
+    script = (
+        "import gymnasium as gym, bsn.tasks\n"
+        f"env = gym.make('bsn/Walk-v0', model={str(QUADRUPED)!r}, render_mode='rgb_array', width=64, height=48)\n"
+        "env.reset(seed=0)\nframe = env.render()\nprint(frame.shape, frame.dtype, frame.std() > 1)\n"
+    )
+    environ = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    frame = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=environ)
+    if frame.returncode != 0 and ("EGL" in frame.stderr or "OpenGL" in frame.stderr):
+        pytest.skip(f"no offscreen GL here: {frame.stderr[-300:]}")
+    assert frame.stdout.strip() == "(48, 64, 3) uint8 True", frame.stderr
+    cli = [sys.executable, "-m", "bsn_cli.main"]
+    still = subprocess.run(
+        [*cli, "draw", str(spec), "--render", "-o", str(tmp_path / "q.png")], capture_output=True, text=True
+    )
+    assert still.returncode == 0, still.stderr
+    video = subprocess.run(
+        [*cli, "eval", str(tmp_path / "run"), "--episodes", "1", "--video", str(tmp_path / "q.gif")],
+        capture_output=True,
+        text=True,
+    )
+    assert video.returncode == 0, video.stderr
+    assert (tmp_path / "q.png").stat().st_size > 10_000 and (tmp_path / "q.gif").stat().st_size > 1000

@@ -75,7 +75,7 @@ class WalkTask(_TaskParams):
     healthy_z: tuple[float, float] | None = Field(
         None,
         description="Healthy range [low, high] of the base's height above the floor, in metres (default: "
-        "0.2 to 2 times the standing height, the base's height in the start pose: fallen, not crouched).",
+        "0.5 to 2 times the standing height, the base's height in the start pose).",
     )
     min_upright: float = Field(
         0.0,

@@ -4,11 +4,12 @@ Modelled on Gymnasium's Ant-v5 (and Humanoid-v5): reward = forward_weight * the 
 velocity + healthy_reward while healthy - ctrl_cost_weight * sum(action^2); the episode ends
 when the robot is unhealthy; observation = qpos without the base's x and y, then qvel.
 Where it differs, and why:
-- healthy: the base's height above the floor within `healthy_z` (default 0.2 to 2 times the
-  standing height, since every robot stands at its own height; Ant's [0.2, 1.0] fits Ant only:
-  a crouching robot stays healthy, one lying on the floor does not) and not flipped over (the
-  base's tilt from its start orientation, `min_upright`); Ant checks the height alone and lets
-  an upside-down Ant stay healthy.
+- healthy: the base's height above the floor within `healthy_z`, by default 0.5 to 2 times the
+  standing height, since every robot stands at its own height (Ant's [0.2, 1.0] fits Ant only;
+  Humanoid-v5's [1, 2] is 0.7 to 1.4 times its start height, Gymnasium's Go1 tutorial about 0.7
+  to 2.7; a lower bound of 0.2-0.3 let a quadruped lie on its folded legs and count as
+  healthy), and not flipped over (the base's tilt from its start orientation, `min_upright`);
+  Ant checks the height alone and lets an upside-down Ant stay healthy.
 - no contact cost and no contact forces in the observation (Ant-v5 has both, with weight 5e-4):
   they depend on the model's body count and scale and are left out for any robot.
 - a control cost weight of 0.05, not Ant's 0.5 (which would cost a 12-motor robot more than its
@@ -40,7 +41,7 @@ class WalkEnv(TaskEnv):
         self._free_joint = next(j for j in range(m.njnt) if m.jnt_bodyid[j] == self.built.base)
         self._base = int(m.jnt_qposadr[self._free_joint])  # qpos address of the base's free joint
         h = self.built.standing_height
-        self.healthy_z = tuple(self.params.healthy_z or (0.2 * h, 2.0 * h))
+        self.healthy_z = tuple(self.params.healthy_z or (0.5 * h, 2.0 * h))
         # The base-frame direction that points up in the start pose: "upright" is measured from
         # there, whichever way the model's base frame is oriented.
         start = np.zeros(9)

@@ -1,5 +1,5 @@
 # yaml-language-server: $schema=../../specs/bsn-spec.schema.json
-# Suggested by `bsn suggest` (per=body, roots=attach, structure=tree, task=reach) from arm.urdf:
+# Suggested by `bsn suggest` (per=body, roots=attach, structure=tree, task=reach) from examples/new_robot/arm.urdf:
 # 4 actuators in 4 tactics. Edit freely; `bsn validate` checks the result.
 name: arm_4p
 robot: {urdf: arm.urdf, task: reach}
