@@ -326,6 +326,10 @@ def compare(
     device: Annotated[
         str, typer.Option(help="auto, cpu or cuda for the bsn runs (SB3 runs stay on the CPU).")
     ] = "auto",
+    committed: Annotated[
+        Path | None,
+        typer.Option(help="Folder of `bsn results export` CSVs: runs finished there with the same spec are not rerun."),
+    ] = None,
 ) -> None:
     """Run bsn specs and SB3 baselines on the same env, budget, seeds and evaluation protocol."""
     from bsn.study.compare import CompareError, parse_algos
@@ -346,6 +350,7 @@ def compare(
             progress_every=progress_every,
             precision=precision,
             device=device,
+            committed=committed,
             log=out.print,
         )
     failed = [o for o in outcomes if o["status"] == "failed"]
@@ -403,7 +408,7 @@ def results_export(
 ) -> None:
     """Write every evaluation of a workspace to OUT/ENV_evaluations.csv, one row per (algo, seed, step);
     rows already in the file that the workspace no longer has are kept."""
-    from bsn.study.evaluations import EvaluationsError, export
+    from bsn.study.evaluations import EvaluationsError, export, export_runs
     from bsn.study.results import ResultsDB, ResultsError
 
     with _user_errors(ResultsError, EvaluationsError, OSError):
@@ -415,6 +420,7 @@ def results_export(
                 f"{done.kept} kept from the file)",
                 soft_wrap=True,
             )
+            out.print(f"{export_runs(db, out_dir, name)}: what ran, where and for how long", soft_wrap=True)
 
 
 @app.command()

@@ -60,6 +60,63 @@ def test_compare_runs_skips_and_resumes(write_spec, tmp_path, monkeypatch):
     assert [e["step"] for e in db.evals(run["id"])] == [100, 200]
 
 
+def test_a_study_continued_elsewhere_skips_the_runs_committed_and_reruns_a_changed_spec(write_spec, tmp_path):
+    from bsn.study.evaluations import committed_runs, export, export_runs, read_runs
+
+    spec = write_spec(TINY)
+    quiet = dict(eval_every=100, eval_episodes=1, log=lambda *_: None)
+    first = tmp_path / "machine1"
+    compare("Hopper-v5", parse_algos(f"bsac:{spec}"), [0], 200, workspace=first, **quiet)
+    db = ResultsDB(first / "results.db")
+    export(db, tmp_path / "git", "Hopper-v5")
+    export_runs(db, tmp_path / "git", "Hopper-v5")
+    (record,) = read_runs(tmp_path / "git" / "Hopper-v5_runs.csv")
+    assert record.key == ("bsac", 0, 200) and record.status == "finished" and len(record.spec_hash) == 12
+    assert record.commit == source_commit() and record.cpu != "unknown" and record.wall_h > 0
+    # A fresh machine: seed 0 is in git, seed 1 is not.
+    lines = []
+    second = compare(
+        "Hopper-v5",
+        parse_algos(f"bsac:{spec}"),
+        [0, 1],
+        200,
+        workspace=tmp_path / "machine2",
+        committed=tmp_path / "git",
+        eval_every=100,
+        eval_episodes=1,
+        log=lines.append,
+    )
+    assert [o["status"] for o in second] == ["committed", "finished"]
+    assert "1 of 2 runs are finished in" in "\n".join(lines)
+    # Without its final evaluation in git a run is not counted as committed.
+    (tmp_path / "git" / "Hopper-v5_evaluations.csv").write_text(
+        "".join(
+            line
+            for line in (tmp_path / "git" / "Hopper-v5_evaluations.csv").read_text().splitlines(keepends=True)
+            if ",200," not in line
+        )
+    )
+    assert committed_runs(tmp_path / "git", "Hopper-v5") == {}
+    # The spec changed: the committed run is run again, and a workspace that finished it refuses to skip it.
+    changed = write_spec(TINY.replace("batch_size: 32", "batch_size: 16"), "changed.yaml")
+    export(db, tmp_path / "git", "Hopper-v5")
+    lines.clear()
+    rerun = compare(
+        "Hopper-v5",
+        parse_algos(f"bsac:{changed}"),
+        [0],
+        200,
+        workspace=tmp_path / "machine3",
+        committed=tmp_path / "git",
+        eval_every=100,
+        eval_episodes=1,
+        log=lines.append,
+    )
+    assert [o["status"] for o in rerun] == ["finished"] and "its spec changed since" in "\n".join(lines)
+    (refused,) = compare("Hopper-v5", parse_algos(f"bsac:{changed}"), [0], 200, workspace=first, **quiet)
+    assert refused["status"] == "failed" and "changed since this run finished" in refused["message"]
+
+
 def test_spec_for_another_env_is_refused(write_spec, tmp_path):
     spec = write_spec(TINY)
     with pytest.raises(CompareError, match="not --env Walker2d-v5"):

@@ -2,7 +2,10 @@
 
 Runs are identified by env/algo/seed/steps. Rerunning skips finished runs, resumes
 interrupted bsn runs exactly from their checkpoints and interrupted SB3 runs from theirs
-(SB3's own save format, not bit-exact: see bsn.study.baselines).
+(SB3's own save format, not bit-exact: see bsn.study.baselines). A finished run whose spec
+has changed since is not skipped silently: it fails with a message. With `committed`, runs
+recorded as finished in a folder of exported CSVs (bsn.study.evaluations) are skipped too,
+so a study continued on a new machine runs only what git does not hold yet.
 Every evaluation lands in the workspace's SQLite store as it happens.
 """
 
@@ -22,6 +25,7 @@ from bsn.runs.run_dir import RunDir, package_versions
 from bsn.study.baselines import CHECKPOINT_EVERY
 from bsn.study.results import ResultsDB
 from bsn.training.evaluation import EVAL_SEED_OFFSET
+from bsn.training.runtime import cpu_model
 
 SB3_ALGOS = ("sac", "td3", "ddpg", "ppo")
 
@@ -135,6 +139,14 @@ def run_job(job: dict) -> dict:
     key = run_key(job["env"], job["label"], job["seed"], job["steps"])
     existing = db.run(key)
     if existing is not None and existing["status"] == "finished":
+        if existing["spec_hash"] != job["spec_hash"]:
+            return {
+                "key": key,
+                "status": "failed",
+                "message": f"the spec {job['spec_path']} changed since this run finished (spec hash "
+                f"{existing['spec_hash']} -> {job['spec_hash']}): give it a new label, or remove {job['run_dir']} "
+                "and its row to run it again",
+            }
         return {"key": key, "status": "skipped"}
     config = {k: job[k] for k in ("env", "label", "spec_path", "sb3", "seed", "steps", "eval_every", "eval_episodes")}
     run_id = db.upsert_run(
@@ -144,7 +156,7 @@ def run_job(job: dict) -> dict:
         seed=job["seed"],
         steps=job["steps"],
         config=config,
-        versions=package_versions(),
+        versions=package_versions() | {"cpu": cpu_model()},
         status="running",
         spec_hash=job["spec_hash"],
         run_dir=job["run_dir"],
@@ -245,10 +257,12 @@ def compare(
     progress_every: float = 300.0,
     precision: str = "float32",
     device: str = "auto",
+    committed: Path | None = None,
     log: Callable[[str], None] = print,
 ) -> list[dict]:
     """Run every (algorithm, seed) job; returns their outcomes. Every `progress_every` seconds
-    (0: never) a line says how far the runs under way have got."""
+    (0: never) a line says how far the runs under way have got. Jobs finished with the same spec in
+    the exported CSVs under `committed` are not run (status "committed")."""
     workspace = Path(workspace)
     if any(algo.sb3 for algo in algos):  # say it once, not once per failed job
         from bsn.extras import require
@@ -261,15 +275,41 @@ def compare(
         env, algos, seeds, steps, eval_every, eval_episodes, workspace, threads, sb3_checkpoint_every, precision, device
     )
     log(f"{len(jobs)} runs ({len(algos)} algorithms x {len(seeds)} seeds, {steps} steps each) -> {workspace}")
+    done, jobs = _split_committed(jobs, committed, log)
     stop = threading.Event()
     if progress_every > 0:
         keys = [run_key(j["env"], j["label"], j["seed"], j["steps"]) for j in jobs]
         args = (workspace / "results.db", keys, time.time(), progress_every, log, stop)
         threading.Thread(target=_report_progress, args=args, daemon=True).start()
     try:
-        return _run_jobs(jobs, workers, use_ray, ray_address, threads, log)
+        return done + _run_jobs(jobs, workers, use_ray, ray_address, threads, log)
     finally:
         stop.set()
+
+
+def _split_committed(jobs: list[dict], committed: Path | None, log) -> tuple[list[dict], list[dict]]:
+    """(outcomes of the jobs already finished in the committed CSVs, the jobs still to run)."""
+    if committed is None or not jobs:
+        return [], jobs
+    from bsn.study.evaluations import EvaluationsError, committed_runs
+
+    try:
+        records = committed_runs(committed, jobs[0]["env"])
+    except EvaluationsError as exc:
+        raise CompareError(str(exc)) from None
+    done, todo = [], []
+    for job in jobs:
+        key = run_key(job["env"], job["label"], job["seed"], job["steps"])
+        record = records.get((job["label"], job["seed"], job["steps"]))
+        if record is not None and record.spec_hash == (job["spec_hash"] or ""):
+            done.append({"key": key, "status": "committed"})
+            continue
+        if record is not None:
+            log(f"{key}: its spec changed since the run in {committed} (spec hash {record.spec_hash}): running it")
+        todo.append(job)
+    if done:
+        log(f"{len(done)} of {len(jobs)} runs are finished in {committed}: not run again")
+    return done, todo
 
 
 def _run_jobs(jobs: list[dict], workers: int, use_ray: bool, ray_address: str | None, threads: int, log) -> list[dict]:

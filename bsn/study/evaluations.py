@@ -12,6 +12,14 @@ file are the ones drawn from results.db. `commit` is the bsn checkout that ran t
 Rows are keyed by (algo, seed, step). Exporting into an existing file replaces the rows
 the workspace has again and keeps every other row, so a later export with more seeds or a
 longer budget never loses runs that are no longer in the workspace.
+
+Beside it, docs/results/ENV_runs.csv has one row per run:
+
+    algo, seed, steps, status, spec_hash, commit, wall_h, cpu
+
+what ran, for how long and where; `bsn compare --committed docs/results` skips the runs
+recorded there as finished with the same spec, so a study spread over sessions and machines
+does not run again what is already in git.
 """
 
 from __future__ import annotations
@@ -26,6 +34,8 @@ from bsn.study.results import ResultsDB
 
 FIELDS = ("algo", "seed", "step", "mean_return", "std_return", "returns", "commit")
 SUFFIX = "_evaluations.csv"
+RUN_FIELDS = ("algo", "seed", "steps", "status", "spec_hash", "commit", "wall_h", "cpu")
+RUNS_SUFFIX = "_runs.csv"
 
 
 class EvaluationsError(Exception):
@@ -44,6 +54,23 @@ class Evaluation(NamedTuple):
     @property
     def key(self) -> tuple[str, int, int]:
         return self.algo, self.seed, self.step
+
+
+class RunRecord(NamedTuple):
+    """One run of a study: its budget, how it ended, the spec and code it ran, where and how long."""
+
+    algo: str
+    seed: int
+    steps: int
+    status: str
+    spec_hash: str  # "" for SB3 baselines
+    commit: str
+    wall_h: float
+    cpu: str
+
+    @property
+    def key(self) -> tuple[str, int, int]:
+        return self.algo, self.seed, self.steps
 
 
 class Export(NamedTuple):
@@ -146,3 +173,79 @@ def export(db: ResultsDB, folder: str | Path, env: str, include_unfinished: bool
     merged = old | new
     write(path, merged.values())
     return Export(path, len(merged), len(new.keys() - old.keys()), changed, len(old.keys() - new.keys()))
+
+
+def runs_path(folder: str | Path, env: str) -> Path:
+    return Path(folder) / f"{env}{RUNS_SUFFIX}"
+
+
+def runs_from_db(db: ResultsDB, env: str) -> list[RunRecord]:
+    records = []
+    for run in db.runs(env=env):
+        versions = json.loads(run["versions"] or "{}")
+        records.append(
+            RunRecord(
+                run["algo"],
+                int(run["seed"]),
+                int(run["steps"]),
+                run["status"],
+                run["spec_hash"] or "",
+                versions.get("commit", "unknown"),
+                round((run["wall_s"] or 0.0) / 3600, 3),
+                versions.get("cpu", "unknown"),
+            )
+        )
+    return sorted(records, key=lambda r: r.key)
+
+
+def read_runs(path: str | Path) -> list[RunRecord]:
+    """The run records of an ENV_runs.csv; an absent file has none."""
+    path = Path(path)
+    if not path.exists():
+        return []
+    try:
+        with open(path, newline="") as f:
+            reader = csv.DictReader(f)
+            missing = [name for name in RUN_FIELDS if name not in (reader.fieldnames or [])]
+            if missing:
+                raise EvaluationsError(f"{path}: not a runs CSV (no column {', '.join(missing)})")
+            records = [
+                RunRecord(
+                    r["algo"],
+                    int(r["seed"]),
+                    int(r["steps"]),
+                    r["status"],
+                    r["spec_hash"],
+                    r["commit"],
+                    float(r["wall_h"]),
+                    r["cpu"],
+                )
+                for r in reader
+            ]
+    except OSError as exc:
+        raise EvaluationsError(f"{path}: {exc.strerror or exc}") from None
+    except ValueError as exc:
+        raise EvaluationsError(f"{path}: line {reader.line_num}: {exc}") from None
+    return sorted(records, key=lambda r: r.key)
+
+
+def export_runs(db: ResultsDB, folder: str | Path, env: str) -> Path:
+    """Write (or update) FOLDER/ENV_runs.csv from a results store, keeping the runs it no longer has."""
+    path = runs_path(folder, env)
+    merged = {r.key: r for r in read_runs(path)} | {r.key: r for r in runs_from_db(db, env)}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f, lineterminator="\n")
+        writer.writerow(RUN_FIELDS)
+        writer.writerows(merged[k] for k in sorted(merged))
+    return path
+
+
+def committed_runs(folder: str | Path, env: str) -> dict[tuple[str, int, int], RunRecord]:
+    """The finished runs of FOLDER/ENV_runs.csv whose final evaluation (bsn and SB3 runs both evaluate
+    at their last step) is in FOLDER/ENV_evaluations.csv, by (algo, seed, steps)."""
+    records = [r for r in read_runs(runs_path(folder, env)) if r.status == "finished"]
+    if not records:
+        return {}
+    evaluated = {e.key for e in read(csv_path(folder, env))} if csv_path(folder, env).exists() else set()
+    return {r.key: r for r in records if r.key in evaluated}
