@@ -399,6 +399,12 @@ app.add_typer(results_app, name="results")
 
 @results_app.command("export")
 def results_export(
+    run_dirs: Annotated[
+        list[Path] | None,
+        typer.Argument(
+            help="`bsn train` run directories to export instead of a workspace (needs --env).", metavar="RUN_DIRS"
+        ),
+    ] = None,
     workspace: Annotated[Path, typer.Option(help="Workspace with results.db.")] = Path("workspace"),
     out_dir: Annotated[Path, typer.Option("--out", help="Folder of the ENV_evaluations.csv files.")] = Path(
         "docs/results"
@@ -407,10 +413,19 @@ def results_export(
     finished_only: Annotated[bool, typer.Option(help="Leave out runs still running or interrupted.")] = False,
 ) -> None:
     """Write every evaluation of a workspace to OUT/ENV_evaluations.csv, one row per (algo, seed, step);
-    rows already in the file that the workspace no longer has are kept."""
-    from bsn.study.evaluations import EvaluationsError, export, export_runs
+    rows already in the file that the workspace no longer has are kept. With RUN_DIRS: their
+    evaluations (algo = each spec's name) into OUT/ENV_evaluations.csv for the one --env given."""
+    from bsn.runs.run_dir import RunError
+    from bsn.study.evaluations import EvaluationsError, export, export_runs, from_run_dirs
     from bsn.study.results import ResultsDB, ResultsError
 
+    if run_dirs:
+        if not env or len(env) != 1:
+            raise _fail("exporting run directories needs one --env NAME (the file is OUT/NAME_evaluations.csv)")
+        with _user_errors(RunError, EvaluationsError, OSError):
+            done = export(from_run_dirs(run_dirs), out_dir, env[0])
+        out.print(f"{done.path}: {done.rows} rows ({done.added} new, {done.changed} changed)", soft_wrap=True)
+        return
     with _user_errors(ResultsError, EvaluationsError, OSError):
         db = ResultsDB.open_existing(workspace)
         for name in env or sorted({r["env"] for r in db.runs()}):

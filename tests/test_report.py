@@ -257,3 +257,30 @@ def test_cli_diagnostics_of_run_dirs_and_of_a_workspace(tmp_path):
     ws = runner.invoke(app, ["plot", "--workspace", str(tmp_path / "ws"), "--diagnostics"])
     assert ws.exit_code == 0, ws.output
     assert (tmp_path / "ws" / "plots" / "Hopper-v5_tactics.png").stat().st_size > 5000
+
+
+def test_cli_export_of_train_run_directories(tmp_path):
+    from bsn.runs.run_dir import write_json
+
+    runs = []
+    for seed in (0, 1):
+        run = _bsn_run(tmp_path / f"run{seed}", seed)
+        write_json(run / "versions.json", {"commit": f"abc{seed}"})
+        (run / "evaluations.csv").write_text(
+            f"step,mean_return,std_return,returns\n500,{seed + 1.5},0.5,{seed + 1} {seed + 2}\n1000,{seed + 3.0},0.0,{seed + 3}\n"
+        )
+        runs.append(str(run))
+    runner = CliRunner()
+    refused = runner.invoke(app, ["results", "export", *runs, "--out", str(tmp_path / "docs")])
+    assert refused.exit_code == 1 and "needs one --env NAME" in refused.stderr
+    done = runner.invoke(app, ["results", "export", *runs, "--env", "Walk", "--out", str(tmp_path / "docs")])
+    assert done.exit_code == 0 and "Walk_evaluations.csv: 4 rows (4 new, 0 changed)" in done.stdout
+    rows = evaluations.read(tmp_path / "docs" / "Walk_evaluations.csv")
+    assert [(r.algo, r.seed, r.step, r.mean, r.returns, r.commit) for r in rows] == [
+        ("tiny", 0, 500, 1.5, (1.0, 2.0), "abc0"),
+        ("tiny", 0, 1000, 3.0, (3.0,), "abc0"),
+        ("tiny", 1, 500, 2.5, (2.0, 3.0), "abc1"),
+        ("tiny", 1, 1000, 4.0, (4.0,), "abc1"),
+    ]
+    not_a_run = runner.invoke(app, ["results", "export", str(tmp_path), "--env", "Walk", "--out", str(tmp_path / "d")])
+    assert not_a_run.exit_code == 1 and "not a run directory" in not_a_run.stderr

@@ -122,6 +122,30 @@ def from_db(db: ResultsDB, env: str, include_unfinished: bool = True) -> list[Ev
     return [rows[k] for k in sorted(rows)]
 
 
+def from_run_dirs(run_dirs: Iterable[str | Path]) -> list[Evaluation]:
+    """Every evaluation of `bsn train` run directories: algo = the spec's name, seed and commit as
+    the run recorded them."""
+    from bsn.runs.run_dir import RunDir, read_json
+
+    rows: dict[tuple, Evaluation] = {}
+    for path in run_dirs:
+        run = RunDir(path)
+        config = run.config()  # RunError for a folder that holds no run
+        versions = read_json(run.versions_file) if run.versions_file.is_file() else {}
+        for e in run.evaluations():
+            row = Evaluation(
+                config["spec"]["name"],
+                int(config["seed"]),
+                e["step"],
+                e["mean"],
+                e["std"],
+                tuple(e["returns"]),
+                versions.get("commit", "unknown"),
+            )
+            rows[row.key] = row
+    return [rows[k] for k in sorted(rows)]
+
+
 def read(path: str | Path) -> list[Evaluation]:
     path = Path(path)
     try:
@@ -164,11 +188,15 @@ def _cells(row: Evaluation) -> tuple[str, ...]:
     return row.algo, str(row.seed), str(row.step), repr(row.mean), repr(row.std), returns, row.commit
 
 
-def export(db: ResultsDB, folder: str | Path, env: str, include_unfinished: bool = True) -> Export:
-    """Write (or update) FOLDER/ENV_evaluations.csv from a results store, merging with its rows."""
+def export(
+    source: ResultsDB | Iterable[Evaluation], folder: str | Path, env: str, include_unfinished: bool = True
+) -> Export:
+    """Write (or update) FOLDER/ENV_evaluations.csv from a results store (or from evaluations already
+    read, e.g. `from_run_dirs`), merging with its rows."""
     path = csv_path(folder, env)
     old = {r.key: r for r in read(path)} if path.exists() else {}
-    new = {r.key: r for r in from_db(db, env, include_unfinished)}
+    rows = from_db(source, env, include_unfinished) if isinstance(source, ResultsDB) else source
+    new = {r.key: r for r in rows}
     changed = sum(1 for k, r in new.items() if k in old and _cells(old[k]) != _cells(r))
     merged = old | new
     write(path, merged.values())
