@@ -457,8 +457,12 @@ def plot(
         Path | None, typer.Option("--from", help="Draw from every ENV_evaluations.csv in this folder.")
     ] = None,
     reference: Annotated[
-        str, typer.Option(help="The algorithm label every other is compared with (difference, P(better)).")
-    ] = "sac",
+        list[str] | None,
+        typer.Option(
+            help="The algorithm every other is compared with (difference, P(better)); repeat for several "
+            "tables; REF=A,B compares only A and B with REF. Default: sac."
+        ),
+    ] = None,
     diagnostics: Annotated[
         bool,
         typer.Option(
@@ -477,6 +481,7 @@ def plot(
     from bsn.study.report import load_csv, load_curves
     from bsn.study.results import ResultsDB, ResultsError
 
+    reference = reference or ["sac"]
     if run_dirs:
         if not diagnostics:
             raise _fail("run directories are drawn with --diagnostics")
@@ -518,13 +523,18 @@ def _draw_tactics_of(run_dirs: list[Path], target: Path) -> None:
         out.print(f"wrote {tactics.plot_tactics(found, target / f'{name}_tactics.png', name)}")
 
 
-def _draw_env(curves, target: Path, reference: str) -> None:
+def _draw_env(curves, target: Path, references: list[str]) -> None:
     from bsn.study.report import draw as draw_report
+    from bsn.study.report import parse_reference
 
-    written, text = draw_report(curves, target, reference)
+    written, text = draw_report(curves, target, references)
     out.print(text, markup=False)
-    if reference not in curves.steps:
-        err.print(f"{curves.env}: no algorithm labelled {reference!r}, so no comparison table (--reference LABEL)")
+    for label, rows in map(parse_reference, references):
+        if label not in curves.steps:
+            err.print(f"{curves.env}: no algorithm labelled {label!r}, so no comparison table (--reference LABEL)")
+        for row in rows or []:
+            if row not in curves.steps:
+                err.print(f"{curves.env}: no algorithm labelled {row!r} to compare with {label}")
     out.print("wrote " + ", ".join(str(p) for p in written))
 
 

@@ -65,6 +65,18 @@ def test_comparison_table_at_the_final_step_and_over_the_last_20_percent():
     assert report(_curves()) == table(_curves()) + "\n" + text
 
 
+def test_several_references_each_with_the_rows_it_names():
+    curves = _curves()
+    curves.steps["bsac-paper"], curves.returns["bsac-paper"] = curves.steps["sac"], curves.returns["sac"] + 1
+    both = report(curves, ["sac=bsac", "bsac-paper=sac"])
+    against_sac, against_paper = both.split("| E against ")[1:]
+    assert against_sac.startswith("sac (2 seeds)") and "\n| bsac | 2 |" in against_sac
+    assert "| bsac-paper |" not in against_sac
+    assert against_paper.startswith("bsac-paper (2 seeds)") and "\n| sac | 2 | -1 [-111, +109] | 0.25 " in against_paper
+    assert "| bsac |" not in against_paper
+    assert report(curves, "sac").count("| E against ") == 1 and "| bsac-paper | 2 | +1 [" in report(curves)
+
+
 def test_cli_plot_writes_the_comparison_and_says_when_the_reference_is_missing(tmp_path):
     db = ResultsDB(tmp_path / "results.db")
     for algo, base in (("sac", 100.0), ("bsac", 50.0)):

@@ -165,13 +165,14 @@ def _summary(per_seed: np.ndarray) -> str:
     return f"{per_seed.mean():.0f} [{float(low[0]):.0f}, {float(high[0]):.0f}] ({iqm(per_seed):.0f})"
 
 
-def comparison_table(curves: Curves, reference: str = REFERENCE) -> str:
-    """Markdown table of every other algorithm against `reference` at the final common step and over
-    the last 20%: difference of means and probability of improvement (P(X > Y) over pairs of seeds,
-    ties 1/2), each with a 95% bootstrap CI over the seeds of both. Empty when `reference` has no
-    evaluations here or is alone."""
+def comparison_table(curves: Curves, reference: str = REFERENCE, rows: list[str] | None = None) -> str:
+    """Markdown table of every other algorithm (or of `rows`) against `reference` at the final common
+    step and over the last 20%: difference of means and probability of improvement (P(X > Y) over pairs
+    of seeds, ties 1/2), each with a 95% bootstrap CI over the seeds of both. Empty when `reference`
+    has no evaluations here or is alone."""
     final, late_from = _final(curves)
-    others = [a for a in sorted(curves.steps) if a != reference and len(curves.steps[a])]
+    wanted = sorted(curves.steps) if rows is None else rows
+    others = [a for a in wanted if a != reference and a in curves.steps and len(curves.steps[a])]
     if not final or reference not in curves.steps or not len(curves.steps[reference]) or not others:
         return ""
 
@@ -208,13 +209,24 @@ def comparison_table(curves: Curves, reference: str = REFERENCE) -> str:
     return "\n".join(lines) + "\n"
 
 
-def report(curves: Curves, reference: str = REFERENCE) -> str:
-    """The markdown file `bsn plot` writes per env: the returns table, then the comparison."""
-    comparison = comparison_table(curves, reference)
-    return table(curves) + ("\n" + comparison if comparison else "")
+def parse_reference(text: str) -> tuple[str, list[str] | None]:
+    """ "sac" -> every algorithm against sac; "sac-paper=bsac-paper,sac-paper-alpha3" -> those two."""
+    reference, _, rows = text.partition("=")
+    return reference.strip(), ([r.strip() for r in rows.split(",") if r.strip()] if rows else None)
 
 
-def draw(curves: Curves, out_dir: Path, reference: str = REFERENCE) -> tuple[list[Path], str]:
+def report(curves: Curves, reference: str | list[str] = REFERENCE) -> str:
+    """The markdown file `bsn plot` writes per env: the returns table, then one comparison per
+    reference (each "LABEL" or "LABEL=ROW,ROW", see `parse_reference`)."""
+    parts = [table(curves)]
+    for text in [reference] if isinstance(reference, str) else reference:
+        comparison = comparison_table(curves, *parse_reference(text))
+        if comparison:
+            parts.append(comparison)
+    return "\n".join(parts)
+
+
+def draw(curves: Curves, out_dir: Path, reference: str | list[str] = REFERENCE) -> tuple[list[Path], str]:
     """Every figure and table of one env into `out_dir`: ENV.png/.svg (band), ENV_seeds.png and
     ENV.md (`report`). Returns the files written and the markdown."""
     out_dir = Path(out_dir)
