@@ -432,7 +432,8 @@ def results_export(
             done = export(db, out_dir, name, include_unfinished=not finished_only)
             out.print(
                 f"{done.path}: {done.rows} rows ({done.added} new, {done.changed} changed, "
-                f"{done.kept} kept from the file)",
+                f"{done.kept} kept from the file"
+                + (f", {done.dropped} of replaced runs dropped)" if done.dropped else ")"),
                 soft_wrap=True,
             )
             out.print(f"{export_runs(db, out_dir, name)}: what ran, where and for how long", soft_wrap=True)

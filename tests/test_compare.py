@@ -3,7 +3,7 @@
 import pytest
 from typer.testing import CliRunner
 
-from bsn.runs.run_dir import read_csv, source_commit
+from bsn.runs.run_dir import RunDir, read_csv, source_commit
 from bsn.study.compare import CompareError, compare, parse_algos
 from bsn.study.results import ResultsDB
 from bsn_cli.main import app
@@ -115,6 +115,49 @@ def test_a_study_continued_elsewhere_skips_the_runs_committed_and_reruns_a_chang
     assert [o["status"] for o in rerun] == ["finished"] and "its spec changed since" in "\n".join(lines)
     (refused,) = compare("Hopper-v5", parse_algos(f"bsac:{changed}"), [0], 200, workspace=first, **quiet)
     assert refused["status"] == "failed" and "changed since this run finished" in refused["message"]
+
+
+def test_what_makes_two_runs_the_same_run(write_spec, tmp_path):
+    from bsn.study.compare import plan
+
+    spec = write_spec(TINY)
+    algos = parse_algos(f"bsac:{spec},sb3-sac")
+
+    def hashes(**kwargs):
+        args = dict(eval_every=100, eval_episodes=1, workspace=tmp_path, threads=1) | kwargs
+        return [job["spec_hash"] for job in plan("Hopper-v5", algos, [0], 200, **args)]
+
+    first = hashes()
+    assert all(len(h) == 12 for h in first) and first[0] != first[1]
+    assert hashes(device="cpu") == first  # where it runs does not change what it computes
+    assert hashes(precision="bfloat16")[0] != first[0] and hashes(precision="bfloat16")[1] == first[1]
+    assert all(a != b for a, b in zip(hashes(eval_episodes=2), first, strict=True))  # SB3 runs too
+    changed = write_spec(TINY.replace("batch_size: 32", "batch_size: 16"), "changed.yaml")
+    assert plan("Hopper-v5", parse_algos(f"bsac:{changed}"), [0], 200, 100, 1, tmp_path, 1)[0]["spec_hash"] != first[0]
+
+
+def test_an_unfinished_run_of_a_changed_spec_starts_again(write_spec, tmp_path, monkeypatch):
+    from bsn.training.trainer import Trainer
+
+    spec = write_spec(TINY)
+    quiet = dict(eval_every=100, eval_episodes=1, workspace=tmp_path / "ws", log=lambda *_: None)
+    original = Trainer._env_step
+
+    def interrupt(self):
+        if self.step == 150:
+            raise KeyboardInterrupt
+        original(self)
+
+    monkeypatch.setattr(Trainer, "_env_step", interrupt)
+    assert compare("Hopper-v5", parse_algos(f"bsac:{spec}"), [0], 200, **quiet)[0]["status"] == "interrupted"
+    monkeypatch.setattr(Trainer, "_env_step", original)
+    changed = write_spec(TINY.replace("batch_size: 32", "batch_size: 16"), "changed.yaml")
+    assert compare("Hopper-v5", parse_algos(f"bsac:{changed}"), [0], 200, **quiet)[0]["status"] == "finished"
+    db = ResultsDB(tmp_path / "ws" / "results.db")
+    run = db.run("Hopper-v5/bsac/seed0/200")
+    config = RunDir(run["run_dir"]).config()
+    assert config["spec"]["train"]["batch_size"] == 16 and len(config.get("runtime_history", [])) <= 1  # not a resume
+    assert [e["step"] for e in db.evals(run["id"])] == [100, 200]
 
 
 def test_spec_for_another_env_is_refused(write_spec, tmp_path):

@@ -153,12 +153,15 @@ def test_a_later_export_keeps_the_rows_of_runs_no_longer_in_the_workspace(tmp_pa
     later_runs[("sac", 1, 100_000)] = {40_000: [1.0, 2.0, 3.0]}
     later = _store(tmp_path / "b.db", later_runs, commit="bbbbbbb")
     done = evaluations.export(later, tmp_path, "E")
-    assert (done.added, done.changed, done.kept) == (15, 1, 29)  # 30 old rows, one replaced
+    # 30 old rows; sac seed 1 is replaced as a whole: its 40k row changed, its other 4 rows dropped
+    # (never one run's rows mixed with another's).
+    assert (done.added, done.changed, done.kept, done.dropped) == (15, 1, 25, 4)
     rows = {r.key: r for r in evaluations.read(done.path)}
-    assert len(rows) == done.rows == 45
+    assert len(rows) == done.rows == 41
     assert rows[("sac", 1, 40_000)].mean == 2.0 and rows[("sac", 1, 40_000)].commit == "bbbbbbb"
-    assert rows[("sac", 1, 60_000)].commit == "aaaaaaa" and rows[("bsac", 2, 20_000)].commit == "bbbbbbb"
-    assert load_csv(done.path).returns["sac"].shape == (3, 5)
+    assert ("sac", 1, 60_000) not in rows and [k for k in rows if k[:2] == ("sac", 1)] == [("sac", 1, 40_000)]
+    assert rows[("sac", 0, 60_000)].commit == "aaaaaaa" and rows[("bsac", 2, 20_000)].commit == "bbbbbbb"
+    assert load_csv(done.path).returns["sac"].shape == (3, 1)  # the steps all three sac seeds have: 40k
 
 
 def test_one_seed_run_at_two_budgets_is_one_seed(tmp_path):
@@ -296,3 +299,10 @@ def test_cli_export_of_train_run_directories(tmp_path):
     ]
     not_a_run = runner.invoke(app, ["results", "export", str(tmp_path), "--env", "Walk", "--out", str(tmp_path / "d")])
     assert not_a_run.exit_code == 1 and "not a run directory" in not_a_run.stderr
+
+
+def test_export_of_two_run_directories_of_one_seed_is_refused(tmp_path):
+    for name in ("a", "b"):
+        _bsn_run(tmp_path / name, seed=0)
+    with pytest.raises(evaluations.EvaluationsError, match="are both tiny seed 0"):
+        evaluations.from_run_dirs([tmp_path / "a", tmp_path / "b"])

@@ -110,3 +110,16 @@ def test_source_commit_names_the_checkout_and_marks_tracked_changes(tmp_path):
     (tmp_path / "sub").mkdir()
     assert source_commit(tmp_path / "sub") == "unknown"  # inside some repository, but not its top: not bsn's own
     assert "commit" in package_versions()
+
+
+def test_a_run_resumed_adds_its_time_and_a_rerun_of_another_spec_takes_its_hash(tmp_path):
+    db = ResultsDB(tmp_path / "results.db")
+    args = dict(env="E", algo="a", seed=0, steps=10, config={}, versions={}, status="running")
+    run_id = db.upsert_run("E/a/seed0/10", spec_hash="old", **args)
+    db.set_status(run_id, "interrupted", wall_s=60.0)
+    assert db.upsert_run("E/a/seed0/10", spec_hash="old", **args) == run_id
+    db.set_status(run_id, "finished", wall_s=30.0)  # the resumed session's time adds to the first's
+    assert db.run("E/a/seed0/10")["wall_s"] == 90.0
+    db.upsert_run("E/a/seed0/10", spec_hash="new", **args)  # the spec changed: a new run under the key
+    row = db.run("E/a/seed0/10")
+    assert row["spec_hash"] == "new" and row["wall_s"] is None and row["status"] == "running"

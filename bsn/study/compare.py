@@ -96,6 +96,9 @@ def plan(
     hashes = {}
     train_overrides = {"precision": precision, "device": device}
     for algo in algos:
+        # What makes two runs of a label the same run, wherever they ran: the resolved spec (or the SB3
+        # algorithm) and the evaluation protocol; not the device, which changes speed, not results.
+        what = {"eval_every": eval_every, "eval_episodes": eval_episodes}
         if algo.spec_path is not None:
             spec = bsn.load_spec(algo.spec_path)
             if spec.robot.env != env:
@@ -104,8 +107,11 @@ def plan(
                 spec = apply_overrides(spec, train_overrides)
             except OverrideError as exc:
                 raise CompareError(str(exc)) from None
-            dumped = json.dumps(spec.model_dump(mode="json"), sort_keys=True).encode()
-            hashes[algo.label] = hashlib.sha1(dumped).hexdigest()[:12]
+            what["spec"] = spec.model_dump(mode="json")
+            what["spec"]["train"].pop("device", None)
+        else:
+            what["sb3"] = algo.sb3
+        hashes[algo.label] = hashlib.sha1(json.dumps(what, sort_keys=True).encode()).hexdigest()[:12]
     jobs = []
     for seed in seeds:  # seed-major: a sweep cut short still has every algorithm on the first seeds
         for algo in algos:
@@ -138,8 +144,9 @@ def run_job(job: dict) -> dict:
     db = ResultsDB(Path(job["workspace"]) / "results.db")
     key = run_key(job["env"], job["label"], job["seed"], job["steps"])
     existing = db.run(key)
+    changed = existing is not None and existing["spec_hash"] != job["spec_hash"]
     if existing is not None and existing["status"] == "finished":
-        if existing["spec_hash"] != job["spec_hash"]:
+        if changed:
             return {
                 "key": key,
                 "status": "failed",
@@ -163,6 +170,12 @@ def run_job(job: dict) -> dict:
     )
     record = lambda r: db.add_eval(run_id, r["step"], r["returns"])  # noqa: E731
     run_dir = Path(job["run_dir"])
+    if changed and run_dir.exists():  # an unfinished run of another spec: start again, do not resume it
+        import shutil
+
+        shutil.rmtree(run_dir)
+    if changed:
+        db.clear_evals_after(run_id, -1)
     start = time.perf_counter()
     try:
         if job["sb3"] is None:

@@ -9,9 +9,10 @@ evaluations.csv); mean and std keep full precision, so figures and tables drawn 
 file are the ones drawn from results.db. `commit` is the bsn checkout that ran the run
 ("unknown" for runs recorded before commits were, "-dirty" for uncommitted changes).
 
-Rows are keyed by (algo, seed, step). Exporting into an existing file replaces the rows
-the workspace has again and keeps every other row, so a later export with more seeds or a
-longer budget never loses runs that are no longer in the workspace.
+Rows are keyed by (algo, seed, step). Exporting into an existing file replaces every row of
+each (algo, seed) the workspace has, as a whole (one run's rows, never two runs' mixed), and
+keeps the other rows, so a later export with more seeds never loses runs that are no longer
+in the workspace.
 
 Beside it, docs/results/ENV_runs.csv has one row per run:
 
@@ -80,7 +81,8 @@ class Export(NamedTuple):
     rows: int  # in the file now
     added: int
     changed: int
-    kept: int  # in the file before and not in the workspace
+    kept: int  # rows of the (algo, seed)s the workspace does not have, kept from the file
+    dropped: int = 0  # rows of an (algo, seed) the workspace has again that its run does not have
 
 
 def csv_path(folder: str | Path, env: str) -> Path:
@@ -128,9 +130,14 @@ def from_run_dirs(run_dirs: Iterable[str | Path]) -> list[Evaluation]:
     from bsn.runs.run_dir import RunDir, read_json
 
     rows: dict[tuple, Evaluation] = {}
+    seen: dict[tuple[str, int], str | Path] = {}
     for path in run_dirs:
         run = RunDir(path)
         config = run.config()  # RunError for a folder that holds no run
+        name_seed = (config["spec"]["name"], int(config["seed"]))
+        if name_seed in seen:
+            raise EvaluationsError(f"{seen[name_seed]} and {path} are both {name_seed[0]} seed {name_seed[1]}")
+        seen[name_seed] = path
         versions = read_json(run.versions_file) if run.versions_file.is_file() else {}
         for e in run.evaluations():
             row = Evaluation(
@@ -197,10 +204,13 @@ def export(
     old = {r.key: r for r in read(path)} if path.exists() else {}
     rows = from_db(source, env, include_unfinished) if isinstance(source, ResultsDB) else source
     new = {r.key: r for r in rows}
+    replaced = {(algo, seed) for algo, seed, _ in new}
     changed = sum(1 for k, r in new.items() if k in old and _cells(old[k]) != _cells(r))
-    merged = old | new
+    kept = {k: r for k, r in old.items() if k[:2] not in replaced}
+    dropped = len(old) - len(kept) - len(old.keys() & new.keys())
+    merged = kept | new
     write(path, merged.values())
-    return Export(path, len(merged), len(new.keys() - old.keys()), changed, len(old.keys() - new.keys()))
+    return Export(path, len(merged), len(new.keys() - old.keys()), changed, len(kept), dropped)
 
 
 def runs_path(folder: str | Path, env: str) -> Path:

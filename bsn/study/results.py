@@ -103,7 +103,9 @@ class ResultsDB:
                 """INSERT INTO runs (key, env, algo, spec_hash, seed, steps, config, versions, status, run_dir, updated)
                    VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)
                    ON CONFLICT(key) DO UPDATE SET status=excluded.status, config=excluded.config,
-                     versions=excluded.versions, run_dir=excluded.run_dir, updated=excluded.updated""",
+                     versions=excluded.versions, run_dir=excluded.run_dir, updated=excluded.updated,
+                     wall_s=CASE WHEN excluded.spec_hash IS runs.spec_hash THEN runs.wall_s END,
+                     spec_hash=excluded.spec_hash""",
                 (
                     key,
                     env,
@@ -121,9 +123,11 @@ class ResultsDB:
             return int(conn.execute("SELECT id FROM runs WHERE key = ?", (key,)).fetchone()[0])
 
     def set_status(self, run_id: int, status: str, *, wall_s: float | None = None, message: str | None = None) -> None:
+        """`wall_s` is this session's time on the run: it adds to what earlier sessions spent."""
         with self._transaction() as conn:
             conn.execute(
-                "UPDATE runs SET status = ?, wall_s = COALESCE(?, wall_s), message = ?, updated = ? WHERE id = ?",
+                "UPDATE runs SET status = ?, wall_s = COALESCE(wall_s, 0) + COALESCE(?, 0), message = ?, updated = ? "
+                "WHERE id = ?",
                 (status, wall_s, message, time.time(), run_id),
             )
 
