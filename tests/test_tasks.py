@@ -117,6 +117,98 @@ def test_mjcf_without_free_joint_or_actuators_gets_both(tmp_path):
     assert start[2] == pytest.approx(0.4 * np.cos(0.3) + 0.04)  # the capsule's tip touches it
 
 
+def test_walk_forward_reward_is_the_base_displacement_over_the_control_step():
+    env = quadruped()
+    env.reset(seed=1)
+    walk = env.unwrapped
+    before = walk.data.qpos[:2].copy()
+    _, _, _, _, info = env.step(np.zeros(8, dtype=np.float32))
+    moved = walk.data.qpos[:2] - before
+    assert walk.dt == pytest.approx(walk.frame_skip * walk.model.opt.timestep) and walk.frame_skip > 1
+    assert info["x_velocity"] == pytest.approx(moved[0] / walk.dt) and moved[0] != 0
+    assert (info["x_position"], info["y_position"]) == tuple(walk.data.qpos[:2])
+    double = gym.make("bsn/Walk-v0", model=str(QUADRUPED), forward_weight=2.0)
+    double.reset(seed=1)
+    info2 = double.step(np.zeros(8, dtype=np.float32))[4]
+    assert info2["reward_forward"] == pytest.approx(2 * info2["x_velocity"]) and info2["x_velocity"] == pytest.approx(
+        info["x_velocity"]
+    )
+
+
+def test_walk_observation_is_qpos_without_x_and_y_then_qvel():
+    env = quadruped()
+    obs, _ = env.reset(seed=2)
+    data = env.unwrapped.data
+    assert np.array_equal(obs, np.concatenate([data.qpos[2:], data.qvel]))
+    obs = env.step(np.full(8, 0.3, dtype=np.float32))[0]
+    assert np.array_equal(obs, np.concatenate([data.qpos[2:], data.qvel]))
+
+
+def test_walk_healthy_range_has_two_ends_and_the_flag_to_ignore_it():
+    walk = quadruped().unwrapped
+    walk.reset(seed=0)
+    low, high = walk.healthy_z
+    qpos, qvel = walk.data.qpos.copy(), walk.data.qvel.copy()
+    for height, healthy in ((low - 0.01, False), (low + 0.01, True), (high - 0.01, True), (high + 0.01, False)):
+        qpos[2] = walk.built.floor_z + height
+        walk.set_state(qpos, qvel)
+        assert walk.is_healthy is healthy, height
+    keep_going = gym.make("bsn/Walk-v0", model=str(QUADRUPED), terminate_when_unhealthy=False)
+    keep_going.reset(seed=0)
+    inner = keep_going.unwrapped
+    qpos = inner.data.qpos.copy()
+    qpos[2] = high + 0.5
+    inner.set_state(qpos, inner.data.qvel)
+    _, reward, terminated, _, info = keep_going.step(np.zeros(8, dtype=np.float32))
+    assert not terminated and info["reward_survive"] == 0
+
+
+def test_a_diverged_step_ends_the_episode_without_reward():
+    env = quadruped()
+    env.reset(seed=0)
+    walk = env.unwrapped
+    qpos, qvel = walk.data.qpos.copy(), walk.data.qvel.copy()
+    qpos[0] = -5.0  # far behind the start: MuJoCo's reset to the start pose would be a +5 m jump
+    qvel[6:] = 1e12  # joint speeds no integrator survives
+    walk.set_state(qpos, qvel)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # MuJoCo's own warning about the instability
+        _, reward, terminated, _, info = env.step(np.zeros(8, dtype=np.float32))
+    assert terminated and info["x_velocity"] == 0 and info["reward_survive"] == 0
+    assert reward == pytest.approx(info["reward_ctrl"])
+
+
+def test_a_base_at_foot_level_is_refused_for_walk_unless_healthy_z_is_given(tmp_path):
+    path = tmp_path / "footprint.urdf"
+    path.write_text(
+        """<robot name="r"><link name="base_footprint"/>
+        <link name="trunk"><collision><geometry><box size="0.3 0.2 0.1"/></geometry></collision>
+        <inertial><mass value="2"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+        <joint name="mount" type="fixed"><parent link="base_footprint"/><child link="trunk"/><origin xyz="0 0 0.3"/></joint>
+        <link name="leg"><collision><origin xyz="0 0 -0.15"/><geometry><cylinder radius="0.02" length="0.3"/></geometry></collision>
+        <inertial><mass value="0.5"/><inertia ixx="0.001" iyy="0.001" izz="0.001" ixy="0" ixz="0" iyz="0"/></inertial></link>
+        <joint name="hip" type="revolute"><parent link="trunk"/><child link="leg"/><axis xyz="0 1 0"/>
+        <limit lower="-1" upper="1" effort="5" velocity="5"/></joint></robot>"""
+    )
+    with pytest.raises(RobotModelError, match=r"footprint.urdf: the base's origin is -?0.0\d\d m above the floor"):
+        build(path, WalkTask())
+    built = build(path, WalkTask(healthy_z=(0.0, 1.0)))
+    assert built.model.nu == 1
+
+
+def test_mjcf_with_unnamed_joints_keeps_its_keyframe_and_gets_a_motor_per_joint(tmp_path):
+    path = tmp_path / "anon.xml"
+    path.write_text("""<mujoco><worldbody><body pos="0 0 1"><freejoint/><geom type="sphere" size="0.1"/>
+      <body><joint axis="0 1 0" range="-1 1"/><geom type="capsule" fromto="0 0 0 0 0 -0.4" size="0.04"/>
+      <body pos="0 0 -0.4"><joint axis="0 1 0" range="-1 1"/><geom type="capsule" fromto="0 0 0 0 0 -0.3" size="0.04"/>
+      </body></body></body></worldbody>
+      <keyframe><key qpos="0 0 1 1 0 0 0 0.3 -0.5"/></keyframe></mujoco>""")
+    built = build(path, WalkTask())
+    assert built.model.nu == 2
+    assert built.start_qpos[7:].tolist() == pytest.approx([0.3, -0.5])
+    assert built.start_qpos[0] == 0 and built.start_qpos[3:7].tolist() == [1, 0, 0, 0]
+
+
 # -- reach -------------------------------------------------------------------------------------
 
 

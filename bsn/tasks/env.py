@@ -18,6 +18,8 @@ from gymnasium.spaces import Box
 from bsn.spec.tasks import task_params
 from bsn.tasks.model import CAMERA, MOVING_JOINTS, TaskModel, build
 
+_DIVERGED = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQPOS)
+
 
 class TaskEnv(MujocoEnv, utils.EzPickle):
     """A robot model file and a task's parameters (see bsn.spec.tasks) as a Gymnasium env."""
@@ -67,6 +69,14 @@ class TaskEnv(MujocoEnv, utils.EzPickle):
         model.vis.global_.offwidth = max(model.vis.global_.offwidth, self.width)
         model.vis.global_.offheight = max(model.vis.global_.offheight, self.height)
         return model, mujoco.MjData(model)
+
+    def simulate(self, action: np.ndarray) -> bool:
+        """One control step; False when MuJoCo's simulation diverged in it. MuJoCo then resets the
+        data to qpos0 (the start pose), which would otherwise look like a healthy robot that has
+        jumped back to the start: a reward to exploit."""
+        before = [self.data.warning[w].number for w in _DIVERGED]
+        self.do_simulation(action, self.frame_skip)
+        return all(self.data.warning[w].number == n for w, n in zip(_DIVERGED, before, strict=True))
 
     def control_cost(self, action: np.ndarray) -> float:
         """ctrl_cost_weight times the squared actions, each scaled to [-1, 1] over its control range."""

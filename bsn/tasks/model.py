@@ -39,6 +39,7 @@ _JNT = mujoco.mjtJoint
 TARGET_BODY = "bsn_target"  # the reach target's mocap body; not part of the robot
 EFFECTOR_SITE = "bsn_end_effector"
 CAMERA = "bsn_camera"
+MIN_STANDING_HEIGHT = 0.02  # metres: below this the base origin is at the feet, not the trunk
 _DECODED = {".stl", ".obj", ".msh"}  # what MuJoCo reads itself
 MOVING_JOINTS = (int(_JNT.mjJNT_HINGE), int(_JNT.mjJNT_SLIDE))  # ints: model arrays hold numpy ints
 
@@ -425,6 +426,12 @@ def build(path: str | Path, task: WalkTask | ReachTask | None, kind: str | None 
         spec, urdf_root = _read_urdf(path)
     else:
         spec = _read_mjcf(path)
+    for i, joint in enumerate(spec.joints):
+        if not joint.name:  # keyframe values, motors and spec selectors all go by joint name
+            joint.name = f"bsn_joint{i}"
+    for i, body in enumerate(spec.bodies):
+        if not body.name:  # the base, the end effector and the camera are found by body name
+            body.name = f"bsn_body{i}"
     start = _start_values(spec, path)
     name = task.name if task is not None else None
     base = effector = None
@@ -463,7 +470,16 @@ def build(path: str | Path, task: WalkTask | ReachTask | None, kind: str | None 
     except Exception as exc:
         what = "MuJoCo cannot import this URDF" if kind == "urdf" else "cannot load MJCF"
         raise RobotModelError(f"{path}: {what}: {_one_line(exc)}") from None
-    return _finish(model, path, name, start, base, effector, added_floor)
+    built = _finish(model, path, name, start, base, effector, added_floor)
+    if name == "walk" and task.healthy_z is None and built.standing_height < MIN_STANDING_HEIGHT:
+        raise RobotModelError(
+            f"{path}: the base's origin is {built.standing_height:.3f} m above the floor in the start pose "
+            "(at or below the feet, as a base_footprint link is), so walk cannot derive its healthy height "
+            "range from it: set task.healthy_z: [LOW, HIGH] (metres) or root the model at its trunk"
+        )
+    if built.model.nu == 0:
+        raise RobotModelError(f"{path}: no actuator and no joint to drive: nothing for a policy to move")
+    return built
 
 
 def _finish(model, path, name, start, base, effector, added_floor) -> TaskModel:

@@ -29,7 +29,7 @@ class ReachEnv(TaskEnv):
         return self.data.mocap_pos[self.built.target]
 
     def step(self, action):
-        self.do_simulation(action, self.frame_skip)
+        stable = self.simulate(action)  # diverged: MuJoCo reset the arm; the episode ends there
         mujoco.mj_kinematics(self.model, self.data)  # the end effector where the step left it
         distance = float(np.linalg.norm(self._end_effector() - self._target()))
         ctrl = self.control_cost(action)
@@ -42,7 +42,7 @@ class ReachEnv(TaskEnv):
         }
         if self.render_mode == "human":
             self.render()
-        return self._get_obs(), reward, False, False, info
+        return self._get_obs(), reward, not stable, False, info
 
     def sample_target(self) -> np.ndarray:
         """A reachable point: the end effector's position in a random configuration of its chain."""

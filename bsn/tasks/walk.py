@@ -18,6 +18,8 @@ Where it differs, and why:
 - the control cost scales each action to [-1, 1] over its control range first (bsn's motors
   have range [-1, 1], so for them it is Ant's cost; an MJCF's position actuators are not
   penalised for their offset).
+- a step in which MuJoCo's simulation diverges (it then resets the robot to its start pose)
+  ends the episode with no forward or healthy reward.
 - the start pose is keyframe 0 or the zero pose, dropped so the lowest collision geom rests
   on the floor; the reset noise moves the joint angles (uniform, +-reset_noise) and the
   velocities (reset_noise * a standard normal, as Ant), not the base's position and
@@ -59,18 +61,19 @@ class WalkEnv(TaskEnv):
         height = self.data.qpos[self._base + 2] - self.built.floor_z
         low, high = self.healthy_z
         finite = bool(np.isfinite(self.data.qpos).all() and np.isfinite(self.data.qvel).all())
-        return finite and low <= height <= high and self.upright() >= self.params.min_upright
+        return bool(finite and low <= height <= high and self.upright() >= self.params.min_upright)
 
     def step(self, action):
         x_before = float(self.data.qpos[self._base])
-        self.do_simulation(action, self.frame_skip)
-        x_velocity = (float(self.data.qpos[self._base]) - x_before) / self.dt
-        healthy = self.is_healthy
+        stable = self.simulate(action)
+        # Diverged: MuJoCo put the robot back at its start; no forward reward for that jump, and the end.
+        x_velocity = (float(self.data.qpos[self._base]) - x_before) / self.dt if stable else 0.0
+        healthy = stable and self.is_healthy
         forward = self.params.forward_weight * x_velocity
         survive = self.params.healthy_reward * healthy
         ctrl = self.control_cost(action)
         reward = forward + survive - ctrl
-        terminated = (not healthy) and self.params.terminate_when_unhealthy
+        terminated = not stable or ((not healthy) and self.params.terminate_when_unhealthy)
         info = {
             "x_position": float(self.data.qpos[self._base]),
             "y_position": float(self.data.qpos[self._base + 1]),
