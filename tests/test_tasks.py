@@ -237,6 +237,22 @@ def test_reach_is_a_proper_gymnasium_env_with_reachable_targets():
     assert info["distance"] == pytest.approx(np.linalg.norm(reach._end_effector() - reach._target()))
 
 
+def test_reach_distance_is_measured_where_the_step_left_the_arm_and_success_is_near():
+    env = gym.make("bsn/Reach-v0", model=str(ARM))
+    env.reset(seed=4)
+    reach = env.unwrapped
+    _, _, _, _, info = env.step(np.full(4, 0.7, dtype=np.float32))
+    fresh = mujoco.MjData(reach.model)  # the arm's pose after the step, through a separate forward pass
+    fresh.qpos[:], fresh.mocap_pos[:] = reach.data.qpos, reach.data.mocap_pos
+    mujoco.mj_kinematics(reach.model, fresh)
+    tip = fresh.site_xpos[reach.built.end_effector]
+    assert info["distance"] == pytest.approx(float(np.linalg.norm(tip - fresh.mocap_pos[reach.built.target])))
+    assert info["is_success"] is (info["distance"] <= reach.params.success_radius) and not info["is_success"]
+    reach.data.mocap_pos[reach.built.target] = tip  # the target where the tool is: a success
+    _, _, _, _, info = env.step(np.zeros(4, dtype=np.float32))
+    assert info["distance"] < reach.params.success_radius and info["is_success"]
+
+
 def test_reach_end_effector_and_offset():
     env = gym.make("bsn/Reach-v0", model=str(ARM), end_effector="forearm", end_effector_offset=(0, 0, 0.25))
     reach = env.unwrapped
