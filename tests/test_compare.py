@@ -42,15 +42,20 @@ def test_compare_runs_skips_and_resumes(write_spec, tmp_path, monkeypatch):
     from bsn.training.trainer import Trainer
 
     original = Trainer._env_step
+    seen = {}
 
     def interrupt(self):
         if self.step == 150:
+            seen["row"] = dict(ResultsDB(ws / "results.db").run("Hopper-v5/bsac/seed1/200"))
             raise KeyboardInterrupt
         original(self)
 
     monkeypatch.setattr(Trainer, "_env_step", interrupt)
     cut = compare("Hopper-v5", algos[:1], [1], 200, eval_every=100, eval_episodes=1, workspace=ws, log=lambda *_: None)
     assert cut[0]["status"] == "interrupted"
+    # After its first evaluation a running run already holds its time so far (a killed one keeps it).
+    assert seen["row"]["status"] == "running" and seen["row"]["wall_s"] > 0
+    first_segment = db.run("Hopper-v5/bsac/seed1/200")["wall_s"]
     monkeypatch.setattr(Trainer, "_env_step", original)
     resumed = compare(
         "Hopper-v5", algos[:1], [1], 200, eval_every=100, eval_episodes=1, workspace=ws, log=lambda *_: None
@@ -58,6 +63,7 @@ def test_compare_runs_skips_and_resumes(write_spec, tmp_path, monkeypatch):
     assert resumed[0]["status"] == "finished"
     run = db.run("Hopper-v5/bsac/seed1/200")
     assert [e["step"] for e in db.evals(run["id"])] == [100, 200]
+    assert run["wall_s"] > first_segment >= seen["row"]["wall_s"]  # both sessions' time
 
 
 def test_a_study_continued_elsewhere_skips_the_runs_committed_and_reruns_a_changed_spec(write_spec, tmp_path):

@@ -168,7 +168,13 @@ def run_job(job: dict) -> dict:
         spec_hash=job["spec_hash"],
         run_dir=job["run_dir"],
     )
-    record = lambda r: db.add_eval(run_id, r["step"], r["returns"])  # noqa: E731
+    clock = _Clock()
+
+    def record(evaluation: dict) -> None:
+        db.add_eval(run_id, evaluation["step"], evaluation["returns"])
+        # the time so far, at every evaluation: a run killed with its machine keeps all but the last bit
+        db.set_status(run_id, "running", wall_s=clock.lap())
+
     run_dir = Path(job["run_dir"])
     if changed and run_dir.exists():  # an unfinished run of another spec: start again, do not resume it
         import shutil
@@ -176,7 +182,6 @@ def run_job(job: dict) -> dict:
         shutil.rmtree(run_dir)
     if changed:
         db.clear_evals_after(run_id, -1)
-    start = time.perf_counter()
     try:
         if job["sb3"] is None:
             from bsn.training.trainer import resume, train
@@ -225,13 +230,25 @@ def run_job(job: dict) -> dict:
             )
             status = "finished"
     except KeyboardInterrupt:
-        db.set_status(run_id, "interrupted", wall_s=time.perf_counter() - start)
+        db.set_status(run_id, "interrupted", wall_s=clock.lap())
         raise
     except Exception as exc:  # one failed run must not stop the sweep
-        db.set_status(run_id, "failed", wall_s=time.perf_counter() - start, message=f"{type(exc).__name__}: {exc}")
+        db.set_status(run_id, "failed", wall_s=clock.lap(), message=f"{type(exc).__name__}: {exc}")
         return {"key": key, "status": "failed", "message": str(exc)}
-    db.set_status(run_id, status, wall_s=time.perf_counter() - start)
+    db.set_status(run_id, status, wall_s=clock.lap())
     return {"key": key, "status": status}
+
+
+class _Clock:
+    """Seconds since the last lap (ResultsDB.set_status adds them up)."""
+
+    def __init__(self):
+        self.last = time.perf_counter()
+
+    def lap(self) -> float:
+        now = time.perf_counter()
+        elapsed, self.last = now - self.last, now
+        return elapsed
 
 
 def _report_progress(db_path: Path, keys: list[str], since: float, every: float, log, stop: threading.Event) -> None:
