@@ -478,7 +478,7 @@ def plot(
     `bsn results export` writes."""
     from bsn.runs.run_dir import RunError
     from bsn.study import diagnostics as tactics
-    from bsn.study.evaluations import EvaluationsError, find
+    from bsn.study.evaluations import EvaluationsError, find, read_runs, runs_from_db, runs_path
     from bsn.study.report import load_csv, load_curves
     from bsn.study.results import ResultsDB, ResultsError
 
@@ -499,7 +499,8 @@ def plot(
             for path in sources:
                 curves = load_csv(path)
                 if not env or curves.env in env:
-                    _draw_env(curves, out_dir or path.parent, reference)
+                    ran = read_runs(runs_path(path.parent, curves.env))
+                    _draw_env(curves, out_dir or path.parent, reference, ran)
         return
     with _user_errors(ResultsError, RunError, OSError):
         db = ResultsDB.open_existing(workspace)
@@ -509,7 +510,7 @@ def plot(
             if not curves.steps:
                 err.print(f"{name}: no evaluations yet")
                 continue
-            _draw_env(curves, target, reference)
+            _draw_env(curves, target, reference, runs_from_db(db, name))
             if diagnostics and not (found := tactics.workspace_runs(db, name)):
                 err.print(f"{name}: no bsn run directory with per-tactic metrics here")
             elif diagnostics:
@@ -524,11 +525,11 @@ def _draw_tactics_of(run_dirs: list[Path], target: Path) -> None:
         out.print(f"wrote {tactics.plot_tactics(found, target / f'{name}_tactics.png', name)}")
 
 
-def _draw_env(curves, target: Path, references: list[str]) -> None:
+def _draw_env(curves, target: Path, references: list[str], runs=()) -> None:
     from bsn.study.report import draw as draw_report
     from bsn.study.report import parse_reference
 
-    written, text = draw_report(curves, target, references)
+    written, text = draw_report(curves, target, references, runs)
     out.print(text, markup=False)
     for label, rows in map(parse_reference, references):
         if label not in curves.steps:

@@ -201,6 +201,8 @@ def test_cli_export_then_plot_from_the_csv_alone(tmp_path):
     docs = tmp_path / "docs"
     assert (docs / "E.md").read_text() == (ws / "plots" / "E.md").read_text()
     assert "| E against sac (3 seeds) |" in (docs / "E.md").read_text()
+    # What ran, from E_runs.csv beside the evaluations: the same table results.db gives.
+    assert "| bsac | 100,000 | 0 1 2 | - | 0.0 | unknown | abc1234 |" in (docs / "E.md").read_text()
     for name in ("E.png", "E.svg", "E_seeds.png"):
         assert (docs / name).stat().st_size > 5000
     other = runner.invoke(
@@ -306,3 +308,19 @@ def test_export_of_two_run_directories_of_one_seed_is_refused(tmp_path):
         _bsn_run(tmp_path / name, seed=0)
     with pytest.raises(evaluations.EvaluationsError, match="are both tiny seed 0"):
         evaluations.from_run_dirs([tmp_path / "a", tmp_path / "b"])
+
+
+def test_runs_table_counts_seeds_hours_cpus_and_commits():
+    from bsn.study.evaluations import RunRecord
+    from bsn.study.report import runs_table
+
+    records = [
+        RunRecord("bsac", 0, 100_000, "finished", "h", "c1", 0.5, "Xeon"),
+        RunRecord("bsac", 1, 100_000, "finished", "h", "c2", 0.75, "EPYC"),
+        RunRecord("bsac", 2, 100_000, "running", "h", "c2", 0.25, "Xeon"),
+        RunRecord("sac", 0, 100_000, "finished", "g", "c2", 0.25, "Xeon"),
+    ]
+    lines = runs_table("E", records).splitlines()
+    assert lines[2] == "| bsac | 100,000 | 0 1 | 2 (running) | 1.5 | EPYC, Xeon | c1, c2 |"
+    assert lines[3] == "| sac | 100,000 | 0 | - | 0.2 | Xeon | c2 |"
+    assert runs_table("E", []) == ""

@@ -215,24 +215,56 @@ def parse_reference(text: str) -> tuple[str, list[str] | None]:
     return reference.strip(), ([r.strip() for r in rows.split(",") if r.strip()] if rows else None)
 
 
-def report(curves: Curves, reference: str | list[str] = REFERENCE) -> str:
-    """The markdown file `bsn plot` writes per env: the returns table, then one comparison per
-    reference (each "LABEL" or "LABEL=ROW,ROW", see `parse_reference`)."""
+def runs_table(env: str, records: Iterable[evaluations.RunRecord]) -> str:
+    """What ran, per algorithm and budget: seeds finished and not, machine hours, CPUs, commits."""
+    groups: dict[tuple[str, int], list[evaluations.RunRecord]] = {}
+    for record in records:
+        groups.setdefault((record.algo, record.steps), []).append(record)
+    if not groups:
+        return ""
+    lines = [
+        f"| {env}: what ran | steps | seeds finished | not finished | hours (all seeds) | CPU | commits |",
+        "|---|---:|---|---|---:|---|---|",
+    ]
+    for (algo, steps), runs in sorted(groups.items()):
+        done = [str(r.seed) for r in runs if r.status == "finished"]
+        other = [f"{r.seed} ({r.status})" for r in runs if r.status != "finished"]
+        cpus = ", ".join(sorted({r.cpu for r in runs}))
+        commits = ", ".join(sorted({r.commit for r in runs}))
+        hours = sum(r.wall_h for r in runs)
+        lines.append(
+            f"| {algo} | {steps:,} | {' '.join(done) or '-'} | {', '.join(other) or '-'} | {hours:.1f} | {cpus} "
+            f"| {commits} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def report(curves: Curves, reference: str | list[str] = REFERENCE, runs: Iterable[evaluations.RunRecord] = ()) -> str:
+    """The markdown file `bsn plot` writes per env: the returns table, one comparison per reference
+    (each "LABEL" or "LABEL=ROW,ROW", see `parse_reference`), then what ran (`runs_table`)."""
     parts = [table(curves)]
     for text in [reference] if isinstance(reference, str) else reference:
         comparison = comparison_table(curves, *parse_reference(text))
         if comparison:
             parts.append(comparison)
+    ran = runs_table(curves.env, runs)
+    if ran:
+        parts.append(ran)
     return "\n".join(parts)
 
 
-def draw(curves: Curves, out_dir: Path, reference: str | list[str] = REFERENCE) -> tuple[list[Path], str]:
+def draw(
+    curves: Curves,
+    out_dir: Path,
+    reference: str | list[str] = REFERENCE,
+    runs: Iterable[evaluations.RunRecord] = (),
+) -> tuple[list[Path], str]:
     """Every figure and table of one env into `out_dir`: ENV.png/.svg (band), ENV_seeds.png and
     ENV.md (`report`). Returns the files written and the markdown."""
     out_dir = Path(out_dir)
     stem = out_dir / curves.env
     written = [*plot(curves, stem), plot_seeds(curves, stem)]
-    text = report(curves, reference)
+    text = report(curves, reference, runs)
     md = out_dir / f"{curves.env}.md"
     md.write_text(text)
     return [*written, md], text
