@@ -209,6 +209,19 @@ def test_mjcf_with_unnamed_joints_keeps_its_keyframe_and_gets_a_motor_per_joint(
     assert built.start_qpos[0] == 0 and built.start_qpos[3:7].tolist() == [1, 0, 0, 0]
 
 
+def test_walk_picks_the_robot_not_a_free_prop_as_its_base(tmp_path):
+    path = tmp_path / "scene.xml"
+    path.write_text("""<mujoco><worldbody>
+      <body name="ball" pos="1 0 0.1"><freejoint/><geom type="sphere" size="0.1"/></body>
+      <body name="torso" pos="0 0 1"><freejoint/><geom type="sphere" size="0.1"/>
+        <body name="leg"><joint name="hip" axis="0 1 0" range="-1 1"/><geom type="capsule" fromto="0 0 0 0 0 -0.4" size="0.04"/>
+        </body></body></worldbody></mujoco>""")
+    env = gym.make("bsn/Walk-v0", model=str(path))
+    assert mujoco.mj_id2name(env.unwrapped.model, mujoco.mjtObj.mjOBJ_BODY, env.unwrapped.built.base) == "torso"
+    _, info = env.reset(seed=0)
+    assert info == {"x_position": 0.0, "y_position": 0.0}
+
+
 # -- reach -------------------------------------------------------------------------------------
 
 

@@ -216,7 +216,9 @@ def _walk_base(spec: mujoco.MjSpec, task: WalkTask, path: Path, urdf_root) -> st
         free = [b for b in tops if any(j.type == _JNT.mjJNT_FREE for j in b.joints)]
         if not tops:
             raise RobotModelError(f"{path}: no floating base for walk: the model has no bodies")
-        base = free[0] if free else max(tops, key=_joint_count)  # max keeps the first of equals
+        # The robot is the top body with the most joints below it (a free prop in the scene has one);
+        # max keeps the first of equals.
+        base = max(free or tops, key=_joint_count)
     joints = list(base.joints)
     if not joints:
         base.add_freejoint(name="bsn_free")

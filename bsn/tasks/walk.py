@@ -94,6 +94,9 @@ class WalkEnv(TaskEnv):
         self.set_state(qpos, qvel)
         return self._get_obs()
 
+    def _get_reset_info(self) -> dict:
+        return {"x_position": float(self.data.qpos[self._base]), "y_position": float(self.data.qpos[self._base + 1])}
+
     def _get_obs(self) -> np.ndarray:
         qpos = np.delete(self.data.qpos, [self._base, self._base + 1])
         return np.concatenate([qpos, self.data.qvel]).astype(np.float64)
