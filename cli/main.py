@@ -436,7 +436,10 @@ def results_export(
                 + (f", {done.dropped} of replaced runs dropped)" if done.dropped else ")"),
                 soft_wrap=True,
             )
-            out.print(f"{export_runs(db, out_dir, name)}: what ran, where and for how long", soft_wrap=True)
+            out.print(
+                f"{export_runs(db, out_dir, name, include_unfinished=not finished_only)}: what ran, where and for how long",
+                soft_wrap=True,
+            )
 
 
 @app.command()

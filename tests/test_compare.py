@@ -76,6 +76,8 @@ def test_a_study_continued_elsewhere_skips_the_runs_committed_and_reruns_a_chang
     db = ResultsDB(first / "results.db")
     export(db, tmp_path / "git", "Hopper-v5")
     export_runs(db, tmp_path / "git", "Hopper-v5")
+    export_runs(db, tmp_path / "finished", "Hopper-v5", include_unfinished=False)
+    assert read_runs(tmp_path / "finished" / "Hopper-v5_runs.csv") == read_runs(tmp_path / "git" / "Hopper-v5_runs.csv")
     (record,) = read_runs(tmp_path / "git" / "Hopper-v5_runs.csv")
     assert record.key == ("bsac", 0, 200) and record.status == "finished" and len(record.spec_hash) == 12
     assert record.commit == source_commit() and record.cpu != "unknown" and record.wall_h > 0

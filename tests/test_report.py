@@ -324,3 +324,17 @@ def test_runs_table_counts_seeds_hours_cpus_and_commits():
     assert lines[2] == "| bsac | 100,000 | 0 1 | 2 (running) | 1.5 | EPYC, Xeon | c1, c2 |"
     assert lines[3] == "| sac | 100,000 | 0 | - | 0.2 | Xeon | c2 |"
     assert runs_table("E", []) == ""
+
+
+def test_finished_only_export_leaves_running_runs_out_of_both_files(tmp_path):
+    db = _store(tmp_path / "results.db", _study(seeds=(0,), algos=("sac",)))
+    running = db.upsert_run(
+        "E/sac/seed1/100000", env="E", algo="sac", seed=1, steps=100_000, config={}, versions={}, status="running"
+    )
+    db.add_eval(running, 20_000, [1.0])
+    result = CliRunner().invoke(
+        app, ["results", "export", "--workspace", str(tmp_path), "--out", str(tmp_path / "d"), "--finished-only"]
+    )
+    assert result.exit_code == 0, result.output
+    assert {r.seed for r in evaluations.read(tmp_path / "d" / "E_evaluations.csv")} == {0}
+    assert [(r.seed, r.status) for r in evaluations.read_runs(tmp_path / "d" / "E_runs.csv")] == [(0, "finished")]

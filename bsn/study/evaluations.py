@@ -267,10 +267,11 @@ def read_runs(path: str | Path) -> list[RunRecord]:
     return sorted(records, key=lambda r: r.key)
 
 
-def export_runs(db: ResultsDB, folder: str | Path, env: str) -> Path:
+def export_runs(db: ResultsDB, folder: str | Path, env: str, include_unfinished: bool = True) -> Path:
     """Write (or update) FOLDER/ENV_runs.csv from a results store, keeping the runs it no longer has."""
     path = runs_path(folder, env)
-    merged = {r.key: r for r in read_runs(path)} | {r.key: r for r in runs_from_db(db, env)}
+    new = [r for r in runs_from_db(db, env) if include_unfinished or r.status == "finished"]
+    merged = {r.key: r for r in read_runs(path)} | {r.key: r for r in new}
     path.parent.mkdir(parents=True, exist_ok=True)
     with open(path, "w", newline="") as f:
         writer = csv.writer(f, lineterminator="\n")
