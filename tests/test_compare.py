@@ -80,7 +80,11 @@ def test_a_study_continued_elsewhere_skips_the_runs_committed_and_reruns_a_chang
     assert read_runs(tmp_path / "finished" / "Hopper-v5_runs.csv") == read_runs(tmp_path / "git" / "Hopper-v5_runs.csv")
     (record,) = read_runs(tmp_path / "git" / "Hopper-v5_runs.csv")
     assert record.key == ("bsac", 0, 200) and record.status == "finished" and len(record.spec_hash) == 12
-    assert record.commit == source_commit() and record.cpu != "unknown" and record.wall_h > 0
+    assert (
+        record.commit == source_commit()
+        and record.cpu != "unknown"
+        and db.run("Hopper-v5/bsac/seed0/200")["wall_s"] > 0
+    )
     # A fresh machine: seed 0 is in git, seed 1 is not.
     lines = []
     second = compare(
@@ -307,3 +311,28 @@ def test_progress_lines_while_runs_are_under_way(write_spec, tmp_path):
     assert progress and all("bsac seed 0: " in line for line in progress)
     assert any("/300 steps, last eval " in line for line in progress)
     assert lines[-1].endswith("finished")  # the reporter stops with the sweep
+
+
+def test_a_second_compare_on_a_busy_workspace_is_refused(write_spec, tmp_path):
+    import fcntl
+
+    ws = tmp_path / "ws"
+    ws.mkdir()
+    with open(ws / "compare.lock", "a+") as held:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        held.write("pid 4242")
+        held.flush()
+        # flock locks are per open file: a second open in this process conflicts like another process
+        with pytest.raises(CompareError, match=r"another bsn compare is running on this workspace \(pid 4242\)"):
+            compare("Hopper-v5", parse_algos(f"bsac:{write_spec(TINY)}"), [0], 100, workspace=ws, log=lambda *_: None)
+    outcomes = compare(
+        "Hopper-v5",
+        parse_algos(f"bsac:{write_spec(TINY)}"),
+        [0],
+        100,
+        eval_every=100,
+        eval_episodes=1,
+        workspace=ws,
+        log=lambda *_: None,
+    )
+    assert outcomes[0]["status"] == "finished"  # the lock went with its holder

@@ -299,22 +299,52 @@ def compare(
 
         require("stable_baselines3", purpose="the sb3-* baselines")
     ResultsDB(workspace / "results.db")  # create it before workers race to
-    cores = os.cpu_count() or 1
-    threads = max(1, cores // max(1, workers))
-    jobs = plan(
-        env, algos, seeds, steps, eval_every, eval_episodes, workspace, threads, sb3_checkpoint_every, precision, device
-    )
-    log(f"{len(jobs)} runs ({len(algos)} algorithms x {len(seeds)} seeds, {steps} steps each) -> {workspace}")
-    done, jobs = _split_committed(jobs, committed, log)
-    stop = threading.Event()
-    if progress_every > 0:
-        keys = [run_key(j["env"], j["label"], j["seed"], j["steps"]) for j in jobs]
-        args = (workspace / "results.db", keys, time.time(), progress_every, log, stop)
-        threading.Thread(target=_report_progress, args=args, daemon=True).start()
+    with _lock(workspace):  # held until this returns or the process ends
+        cores = os.cpu_count() or 1
+        threads = max(1, cores // max(1, workers))
+        jobs = plan(
+            env,
+            algos,
+            seeds,
+            steps,
+            eval_every,
+            eval_episodes,
+            workspace,
+            threads,
+            sb3_checkpoint_every,
+            precision,
+            device,
+        )
+        log(f"{len(jobs)} runs ({len(algos)} algorithms x {len(seeds)} seeds, {steps} steps each) -> {workspace}")
+        done, jobs = _split_committed(jobs, committed, log)
+        stop = threading.Event()
+        if progress_every > 0:
+            keys = [run_key(j["env"], j["label"], j["seed"], j["steps"]) for j in jobs]
+            args = (workspace / "results.db", keys, time.time(), progress_every, log, stop)
+            threading.Thread(target=_report_progress, args=args, daemon=True).start()
+        try:
+            return done + _run_jobs(jobs, workers, use_ray, ray_address, threads, log)
+        finally:
+            stop.set()
+
+
+def _lock(workspace: Path):
+    """An exclusive lock on the workspace: two compares on one workspace would run the same jobs into
+    the same run directories. Released when the file closes, also when the process dies."""
+    import fcntl
+
+    handle = open(workspace / "compare.lock", "a+")
     try:
-        return done + _run_jobs(jobs, workers, use_ray, ray_address, threads, log)
-    finally:
-        stop.set()
+        fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        handle.seek(0)
+        holder = handle.read().strip() or "another process"
+        handle.close()
+        raise CompareError(f"{workspace}: another bsn compare is running on this workspace ({holder})") from None
+    handle.truncate(0)
+    handle.write(f"pid {os.getpid()}")
+    handle.flush()
+    return handle
 
 
 def _split_committed(jobs: list[dict], committed: Path | None, log) -> tuple[list[dict], list[dict]]:
