@@ -87,17 +87,8 @@ def test_a_study_continued_elsewhere_skips_the_runs_committed_and_reruns_a_chang
     )
     # A fresh machine: seed 0 is in git, seed 1 is not.
     lines = []
-    second = compare(
-        "Hopper-v5",
-        parse_algos(f"bsac:{spec}"),
-        [0, 1],
-        200,
-        workspace=tmp_path / "machine2",
-        committed=tmp_path / "git",
-        eval_every=100,
-        eval_episodes=1,
-        log=lines.append,
-    )
+    protocol = dict(eval_every=100, eval_episodes=1, committed=tmp_path / "git", log=lines.append)
+    second = compare("Hopper-v5", parse_algos(f"bsac:{spec}"), [0, 1], 200, workspace=tmp_path / "machine2", **protocol)
     assert [o["status"] for o in second] == ["committed", "finished"]
     assert "1 of 2 runs are finished in" in "\n".join(lines)
     # Without its final evaluation in git a run is not counted as committed.
@@ -113,17 +104,7 @@ def test_a_study_continued_elsewhere_skips_the_runs_committed_and_reruns_a_chang
     changed = write_spec(TINY.replace("batch_size: 32", "batch_size: 16"), "changed.yaml")
     export(db, tmp_path / "git", "Hopper-v5")
     lines.clear()
-    rerun = compare(
-        "Hopper-v5",
-        parse_algos(f"bsac:{changed}"),
-        [0],
-        200,
-        workspace=tmp_path / "machine3",
-        committed=tmp_path / "git",
-        eval_every=100,
-        eval_episodes=1,
-        log=lines.append,
-    )
+    rerun = compare("Hopper-v5", parse_algos(f"bsac:{changed}"), [0], 200, workspace=tmp_path / "machine3", **protocol)
     assert [o["status"] for o in rerun] == ["finished"] and "its spec changed since" in "\n".join(lines)
     (refused,) = compare("Hopper-v5", parse_algos(f"bsac:{changed}"), [0], 200, workspace=first, **quiet)
     assert refused["status"] == "failed" and "changed since this run finished" in refused["message"]

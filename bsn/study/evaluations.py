@@ -153,31 +153,37 @@ def from_run_dirs(run_dirs: Iterable[str | Path]) -> list[Evaluation]:
     return [rows[k] for k in sorted(rows)]
 
 
-def read(path: str | Path) -> list[Evaluation]:
-    path = Path(path)
+def _read_csv(path: Path, fields: tuple[str, ...], kind: str, make) -> list:
+    """The rows of one of this module's CSVs, each through `make(row dict)`, sorted by key; a file
+    without the columns, or with a value that is not a number, is an EvaluationsError naming it."""
     try:
         with open(path, newline="") as f:
             reader = csv.DictReader(f)
-            missing = [name for name in FIELDS if name not in (reader.fieldnames or [])]
+            missing = [name for name in fields if name not in (reader.fieldnames or [])]
             if missing:
-                raise EvaluationsError(f"{path}: not an evaluations CSV (no column {', '.join(missing)})")
-            rows = [
-                Evaluation(
-                    r["algo"],
-                    int(r["seed"]),
-                    int(r["step"]),
-                    float(r["mean_return"]),
-                    float(r["std_return"]),
-                    tuple(float(x) for x in r["returns"].split()),
-                    r["commit"],
-                )
-                for r in reader
-            ]
+                raise EvaluationsError(f"{path}: not {kind} CSV (no column {', '.join(missing)})")
+            rows = [make(r) for r in reader]
     except OSError as exc:
         raise EvaluationsError(f"{path}: {exc.strerror or exc}") from None
     except ValueError as exc:  # a number that is not one
         raise EvaluationsError(f"{path}: line {reader.line_num}: {exc}") from None
     return sorted(rows, key=lambda r: r.key)
+
+
+def read(path: str | Path) -> list[Evaluation]:
+    def make(r: dict) -> Evaluation:
+        returns = tuple(float(x) for x in r["returns"].split())
+        return Evaluation(
+            r["algo"],
+            int(r["seed"]),
+            int(r["step"]),
+            float(r["mean_return"]),
+            float(r["std_return"]),
+            returns,
+            r["commit"],
+        )
+
+    return _read_csv(Path(path), FIELDS, "an evaluations", make)
 
 
 def write(path: str | Path, rows: Iterable[Evaluation]) -> None:
@@ -241,30 +247,20 @@ def read_runs(path: str | Path) -> list[RunRecord]:
     path = Path(path)
     if not path.exists():
         return []
-    try:
-        with open(path, newline="") as f:
-            reader = csv.DictReader(f)
-            missing = [name for name in RUN_FIELDS if name not in (reader.fieldnames or [])]
-            if missing:
-                raise EvaluationsError(f"{path}: not a runs CSV (no column {', '.join(missing)})")
-            records = [
-                RunRecord(
-                    r["algo"],
-                    int(r["seed"]),
-                    int(r["steps"]),
-                    r["status"],
-                    r["spec_hash"],
-                    r["commit"],
-                    float(r["wall_h"]),
-                    r["cpu"],
-                )
-                for r in reader
-            ]
-    except OSError as exc:
-        raise EvaluationsError(f"{path}: {exc.strerror or exc}") from None
-    except ValueError as exc:
-        raise EvaluationsError(f"{path}: line {reader.line_num}: {exc}") from None
-    return sorted(records, key=lambda r: r.key)
+
+    def make(r: dict) -> RunRecord:
+        return RunRecord(
+            r["algo"],
+            int(r["seed"]),
+            int(r["steps"]),
+            r["status"],
+            r["spec_hash"],
+            r["commit"],
+            float(r["wall_h"]),
+            r["cpu"],
+        )
+
+    return _read_csv(path, RUN_FIELDS, "a runs", make)
 
 
 def export_runs(db: ResultsDB, folder: str | Path, env: str, include_unfinished: bool = True) -> Path:
