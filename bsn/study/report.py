@@ -82,7 +82,9 @@ def plot(curves: Curves, out_stem: Path) -> list[Path]:
     for ext in ("png", "svg"):
         path = Path(f"{out_stem}.{ext}")
         path.parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(path)
+        # no date and fixed element ids: the same data redraws to the same file, which lives in git
+        with matplotlib.rc_context({"svg.hashsalt": "bsn"}):
+            fig.savefig(path, metadata={"Date": None} if ext == "svg" else None)
         written.append(path)
     plt.close(fig)
     return written
