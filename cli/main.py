@@ -416,6 +416,7 @@ def results_export(
     rows already in the file that the workspace no longer has are kept. With RUN_DIRS: their
     evaluations (algo = each spec's name) into OUT/ENV_evaluations.csv for the one --env given."""
     from bsn.runs.run_dir import RunError
+    from bsn.study import diagnostics as tactics
     from bsn.study.evaluations import EvaluationsError, export, export_runs, from_run_dirs
     from bsn.study.results import ResultsDB, ResultsError
 
@@ -424,7 +425,8 @@ def results_export(
             raise _fail("exporting run directories needs one --env NAME (the file is OUT/NAME_evaluations.csv)")
         with _user_errors(RunError, EvaluationsError, OSError):
             done = export(from_run_dirs(run_dirs), out_dir, env[0])
-        out.print(f"{done.path}: {done.rows} rows ({done.added} new, {done.changed} changed)", soft_wrap=True)
+            out.print(f"{done.path}: {done.rows} rows ({done.added} new, {done.changed} changed)", soft_wrap=True)
+            _print_tactics(*tactics.export(tactics.from_run_dirs(run_dirs), out_dir, env[0]))
         return
     with _user_errors(ResultsError, EvaluationsError, OSError):
         db = ResultsDB.open_existing(workspace)
@@ -440,6 +442,12 @@ def results_export(
                 f"{export_runs(db, out_dir, name, include_unfinished=not finished_only)}: what ran, where and for how long",
                 soft_wrap=True,
             )
+            _print_tactics(*tactics.export(db, out_dir, name, include_unfinished=not finished_only))
+
+
+def _print_tactics(path: Path, rows: int) -> None:
+    if rows:
+        out.print(f"{path}: {rows} rows of per-tactic entropy and temperature", soft_wrap=True)
 
 
 @app.command()
@@ -472,7 +480,8 @@ def plot(
         typer.Option(
             "--diagnostics",
             help="Draw each tactic's entropy and temperature against steps (ENV_tactics.png): of RUN_DIRS "
-            "alone, or of the workspace's bsn runs beside its curves.",
+            "alone, or of the workspace's bsn runs beside its curves (with --from or --csv it is drawn, "
+            "mean over seeds, wherever `bsn results export` left an ENV_tactics.csv).",
         ),
     ] = False,
 ) -> None:
@@ -493,8 +502,6 @@ def plot(
             _draw_tactics_of(run_dirs, out_dir or workspace / "plots")
         return
     if csv or from_dir:
-        if diagnostics:
-            raise _fail("--diagnostics draws run directories (give RUN_DIRS) or a workspace's runs, not CSVs")
         with _user_errors(EvaluationsError, OSError):
             sources = [*(csv or []), *(find(from_dir) if from_dir else [])]
             if not sources:
@@ -504,6 +511,7 @@ def plot(
                 if not env or curves.env in env:
                     ran = read_runs(runs_path(path.parent, curves.env))
                     _draw_env(curves, out_dir or path.parent, reference, ran)
+                    _draw_committed_tactics(path.parent, curves.env, out_dir or path.parent, diagnostics)
         return
     with _user_errors(ResultsError, RunError, OSError):
         db = ResultsDB.open_existing(workspace)
@@ -514,10 +522,26 @@ def plot(
                 err.print(f"{name}: no evaluations yet")
                 continue
             _draw_env(curves, target, reference, runs_from_db(db, name))
-            if diagnostics and not (found := tactics.workspace_runs(db, name)):
+            found = [curves for _, curves in tactics.workspace_runs(db, name)] if diagnostics else []
+            if diagnostics and not found:
                 err.print(f"{name}: no bsn run directory with per-tactic metrics here")
             elif diagnostics:
                 out.print(f"wrote {tactics.plot_tactics(found, target / f'{name}_tactics.png', name)}")
+
+
+def _draw_committed_tactics(folder: Path, env: str, target: Path, asked: bool) -> None:
+    """ENV_tactics.png from FOLDER/ENV_tactics.csv, where `bsn results export` wrote one: each
+    algorithm's tactics averaged over its seeds."""
+    from bsn.study import diagnostics as tactics
+
+    path = tactics.csv_path(folder, env)
+    if not path.exists():
+        if asked:
+            err.print(f"{env}: no {path.name} in {folder} (bsn results export writes it from a workspace)")
+        return
+    curves = tactics.by_algorithm(tactics.read(path))
+    title = f"{env}: per-tactic entropy and temperature, mean over seeds"
+    out.print(f"wrote {tactics.plot_tactics(curves, target / f'{env}_tactics.png', title)}")
 
 
 def _draw_tactics_of(run_dirs: list[Path], target: Path) -> None:

@@ -205,6 +205,8 @@ def test_cli_export_then_plot_from_the_csv_alone(tmp_path):
     assert "| bsac | 100,000 | 0 1 2 | - | 0.0 | unknown | abc1234 |" in (docs / "E.md").read_text()
     for name in ("E.png", "E.svg", "E_seeds.png"):
         assert (docs / name).stat().st_size > 5000
+    # the same data redraws to the same SVG (no date, fixed ids): a redraw is no change in git
+    assert (docs / "E.svg").read_bytes() == (ws / "plots" / "E.svg").read_bytes()
     other = runner.invoke(
         app, ["plot", "--csv", str(docs / "E_evaluations.csv"), "--out-dir", str(tmp_path / "o"), "--reference", "x"]
     )
@@ -221,7 +223,9 @@ def _bsn_run(path, seed, tactics=("hip", "knee")):
     """A run directory with the trainer's metric columns: empty before updates start, as it writes them."""
     files = RunDir(path)
     path.mkdir(parents=True)
-    files.write_config({"spec": {"name": "tiny", "robot": {"env": "Hopper-v5"}}, "seed": seed})
+    files.write_config(
+        {"spec": {"name": "tiny", "robot": {"env": "Hopper-v5"}, "train": {"eval_every": 500}}, "seed": seed}
+    )
     log = CsvLog(files.metrics_file)
     fields = ["step", "episodes", "updates", "charts/episode_return", *metric_names(list(tactics), False)]
     log.write({"step": 250, "episodes": 3, "updates": 0}, fields)
@@ -244,6 +248,52 @@ def test_tactic_curves_read_each_tactic_from_metrics_csv(tmp_path):
     assert written.stat().st_size > 5000
     twins = by_env([tmp_path / "run", _bsn_run(tmp_path / "again", seed=3), _bsn_run(tmp_path / "other", seed=4)])
     assert [c.label for c in twins["Hopper-v5"]] == ["tiny seed 3 (run)", "tiny seed 3 (again)", "tiny seed 4"]
+
+
+def test_tactic_metrics_are_averaged_on_the_evaluation_grid_and_over_seeds(tmp_path):
+    from bsn.study import diagnostics
+
+    curves = tactic_curves(_bsn_run(tmp_path / "run", seed=0))
+    # metrics at 250 (no updates yet), 500, 750, 1000; intervals (0, 500] and (500, 1000]
+    rows = diagnostics.on_grid("bsac", 0, curves, every=500)
+    assert [(r.step, r.tactic) for r in rows] == [(500, "hip"), (500, "knee"), (1000, "hip"), (1000, "knee")]
+    assert [r.entropy for r in rows] == pytest.approx([0.5, 1.5, 0.875, 1.875])
+    assert [r.alpha for r in rows] == pytest.approx([2.0, 2.0, (1000 / 750 + 1) / 2, (1000 / 750 + 1) / 2])
+    coarse = diagnostics.on_grid("bsac", 0, curves, every=1000)
+    assert [r.step for r in coarse] == [1000, 1000]
+    assert [r.entropy for r in coarse] == pytest.approx([(0.5 + 0.75 + 1.0) / 3, (1.5 + 1.75 + 2.0) / 3])
+
+    # over seeds: entropies averaged, temperatures by their geometric mean; a step one seed lacks
+    # is the other seed's value
+    Row = diagnostics.TacticRow
+    table = [Row("b", 0, 500, "hip", -1.0, 1.0), Row("b", 1, 500, "hip", -3.0, 4.0), Row("b", 1, 1000, "hip", 2.0, 0.5)]
+    (mean,) = diagnostics.by_algorithm(table)
+    assert mean.label == "b (2 seeds, mean)" and mean.steps.tolist() == [500, 1000]
+    assert mean.entropy["hip"].tolist() == pytest.approx([-2.0, 2.0])
+    assert mean.alpha["hip"].tolist() == pytest.approx([2.0, 0.5])
+
+
+def test_tactics_csv_round_trip_replaces_a_run_as_a_whole(tmp_path):
+    from bsn.study import diagnostics
+
+    Row = diagnostics.TacticRow
+    first = [
+        Row("bsac", 0, 500, "hip", 0.25, 0.5),
+        Row("bsac", 0, 1000, "hip", 0.5, 0.25),
+        Row("sac", 0, 500, "body", -1.0, 0.1),
+    ]
+    path, count = diagnostics.export(first, tmp_path, "E")
+    assert (
+        path == tmp_path / "E_tactics.csv"
+        and count == 3
+        and diagnostics.read(path) == sorted(first, key=lambda r: r.key)
+    )
+    # bsac seed 0 again, with only its first interval: its old 1000 row goes, sac's row stays
+    _, count = diagnostics.export([Row("bsac", 0, 500, "hip", 0.75, 0.5)], tmp_path, "E")
+    assert count == 2 and diagnostics.read(path) == [Row("bsac", 0, 500, "hip", 0.75, 0.5), first[2]]
+    path.write_text("algo,seed,step\nbsac,0,500\n")
+    with pytest.raises(evaluations.EvaluationsError, match="not a tactics CSV"):
+        diagnostics.read(path)
 
 
 def test_cli_diagnostics_of_run_dirs_and_of_a_workspace(tmp_path):
@@ -274,6 +324,54 @@ def test_cli_diagnostics_of_run_dirs_and_of_a_workspace(tmp_path):
     ws = runner.invoke(app, ["plot", "--workspace", str(tmp_path / "ws"), "--diagnostics"])
     assert ws.exit_code == 0, ws.output
     assert (tmp_path / "ws" / "plots" / "Hopper-v5_tactics.png").stat().st_size > 5000
+
+
+def test_cli_export_keeps_the_tactic_metrics_in_git_and_plot_from_draws_them(tmp_path, monkeypatch):
+    from bsn.study import diagnostics
+
+    runner = CliRunner()
+    db = ResultsDB(tmp_path / "ws" / "results.db")
+    for seed in (0, 1):
+        # in the workspace's runs/ layout, but recorded relative to another working directory
+        _bsn_run(tmp_path / "ws" / "runs" / "Hopper-v5" / "bsac" / f"seed{seed}-1000", seed=seed)
+        rid = db.upsert_run(
+            f"Hopper-v5/bsac/seed{seed}/1000",
+            env="Hopper-v5",
+            algo="bsac",
+            seed=seed,
+            steps=1000,
+            config={},
+            versions={},
+            status="finished",
+            run_dir=f"elsewhere/runs/Hopper-v5/bsac/seed{seed}-1000",
+        )
+        db.add_eval(rid, 1000, [1.0, 2.0])
+    db.upsert_run(
+        "Hopper-v5/sb3-sac/seed0/1000",
+        env="Hopper-v5",
+        algo="sb3-sac",
+        seed=0,
+        steps=1000,
+        config={},
+        versions={},
+        status="finished",
+    )
+    monkeypatch.chdir(tmp_path)
+    done = runner.invoke(app, ["results", "export", "--workspace", "ws", "--out", "docs"])
+    assert done.exit_code == 0, done.output
+    assert "Hopper-v5_tactics.csv: 8 rows of per-tactic entropy and temperature" in done.stdout
+    rows = diagnostics.read(tmp_path / "docs" / "Hopper-v5_tactics.csv")
+    assert {(r.algo, r.seed) for r in rows} == {("bsac", 0), ("bsac", 1)}  # the SB3 run has no tactics
+    assert [r.entropy for r in rows if r.seed == 1 and r.tactic == "knee"] == pytest.approx([1.5, 1.875])
+
+    drawn = runner.invoke(app, ["plot", "--from", "docs"])
+    assert drawn.exit_code == 0, drawn.output
+    assert (tmp_path / "docs" / "Hopper-v5_tactics.png").stat().st_size > 5000
+    (tmp_path / "docs" / "Hopper-v5_tactics.csv").unlink()
+    (tmp_path / "docs" / "Hopper-v5_tactics.png").unlink()
+    asked = runner.invoke(app, ["plot", "--from", "docs", "--diagnostics"])
+    assert asked.exit_code == 0 and "no Hopper-v5_tactics.csv in docs" in asked.stderr
+    assert not (tmp_path / "docs" / "Hopper-v5_tactics.png").exists()
 
 
 def test_cli_export_of_train_run_directories(tmp_path):

@@ -4,19 +4,34 @@ Read from a run's metrics.csv (`tactic/NAME/entropy`, the negative mean log pi_i
 and `tactic/NAME/alpha`), logged every `log_every` steps once updates start. They explain a
 result the return curve only shows: a tactic whose entropy collapsed, a temperature that fell
 faster in one seed than in the others.
+
+`bsn results export` keeps them in git beside the evaluations, as docs/results/ENV_tactics.csv,
+one row per (algo, seed, step, tactic):
+
+    algo, seed, step, tactic, entropy, alpha
+
+each the mean of the run's logged values in the evaluation interval that ends at `step` (so the
+file has the evaluations' grid, not the metrics' every-1,000-steps one), and `bsn plot --from`
+draws each algorithm's mean over its seeds from that file alone.
 """
 
 from __future__ import annotations
 
+import csv
 import math
 import re
+from collections.abc import Iterable
 from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
 
 from bsn.runs.run_dir import RunDir, read_csv
+from bsn.study.evaluations import read_table
 from bsn.study.results import ResultsDB
+
+FIELDS = ("algo", "seed", "step", "tactic", "entropy", "alpha")
+SUFFIX = "_tactics.csv"
 
 _TACTIC = re.compile(r"tactic/(.+)/entropy")
 
@@ -82,14 +97,139 @@ def by_env(run_dirs: list[str | Path]) -> dict[str, list[TacticCurves]]:
     return found
 
 
-def workspace_runs(db: ResultsDB, env: str) -> list[TacticCurves]:
-    """The per-tactic metrics of the bsn runs a workspace recorded for an env (run directories that
-    have moved since, or SB3 runs, are left out)."""
+def run_folder(db: ResultsDB, run) -> Path | None:
+    """Where a workspace's run lives: the folder it recorded, or, where that was relative to another
+    working directory or the workspace has moved, the same run in the workspace's runs/ layout."""
+    recorded = Path(run["run_dir"]) if run["run_dir"] else None
+    if recorded is not None and recorded.is_dir():
+        return recorded
+    in_layout = db.path.parent / "runs" / run["env"] / run["algo"] / f"seed{run['seed']}-{run['steps']}"
+    return in_layout if in_layout.is_dir() else None
+
+
+def workspace_runs(db: ResultsDB, env: str, include_unfinished: bool = True) -> list[tuple[dict, TacticCurves]]:
+    """The bsn runs a workspace recorded for an env with their per-tactic metrics (SB3 runs, and
+    run directories that are gone, are left out)."""
     found = []
     for run in db.runs(env=env):
-        if run["run_dir"] and (curves := tactic_curves(run["run_dir"], f"{run['algo']} seed {run['seed']}")):
-            found.append(curves)
+        if run["status"] != "finished" and not include_unfinished:
+            continue
+        folder = run_folder(db, run)
+        if folder and (curves := tactic_curves(folder, f"{run['algo']} seed {run['seed']}")):
+            found.append((dict(run), curves))
     return found
+
+
+# -- the committed file ------------------------------------------------------------------------
+
+
+class TacticRow(NamedTuple):
+    algo: str
+    seed: int
+    step: int
+    tactic: str
+    entropy: float
+    alpha: float
+
+    @property
+    def key(self) -> tuple[str, int, int, str]:
+        return self.algo, self.seed, self.step, self.tactic
+
+
+def csv_path(folder: str | Path, env: str) -> Path:
+    return Path(folder) / f"{env}{SUFFIX}"
+
+
+def on_grid(algo: str, seed: int, curves: TacticCurves, every: int) -> list[TacticRow]:
+    """A run's tactic metrics averaged over each interval (k*every - every, k*every]; intervals with
+    no logged value (before updates start) give no row."""
+    rows = []
+    window = np.ceil(curves.steps / every).astype(int) * every
+    for end in np.unique(window):
+        inside = window == end
+        for tactic in curves.entropy:
+            entropy, alpha = curves.entropy[tactic][inside], curves.alpha[tactic][inside]
+            if np.isnan(entropy).all():
+                continue
+            rows.append(TacticRow(algo, seed, int(end), tactic, float(np.nanmean(entropy)), float(np.nanmean(alpha))))
+    return rows
+
+
+def _eval_every(folder: Path) -> int:
+    """The evaluation interval a run trained with (its config.json's spec; the spec's default where
+    the config does not say)."""
+    from bsn.spec.models import TrainConfig
+
+    train = RunDir(folder).config().get("spec", {}).get("train", {})
+    return int(train.get("eval_every", TrainConfig.model_fields["eval_every"].default))
+
+
+def from_db(db: ResultsDB, env: str, include_unfinished: bool = True) -> list[TacticRow]:
+    """The tactic metrics of a workspace's bsn runs of an env on each run's evaluation grid."""
+    rows = []
+    for run, curves in workspace_runs(db, env, include_unfinished):
+        rows += on_grid(run["algo"], int(run["seed"]), curves, _eval_every(run_folder(db, run)))
+    return sorted(rows, key=lambda r: r.key)
+
+
+def from_run_dirs(run_dirs: Iterable[str | Path]) -> list[TacticRow]:
+    """The tactic metrics of `bsn train` run directories (algo = the spec's name), as from_db."""
+    rows = []
+    for path in run_dirs:
+        config = RunDir(path).config()
+        if curves := tactic_curves(path):
+            rows += on_grid(config["spec"]["name"], int(config["seed"]), curves, _eval_every(Path(path)))
+    return sorted(rows, key=lambda r: r.key)
+
+
+def read(path: str | Path) -> list[TacticRow]:
+    def make(r: dict) -> TacticRow:
+        return TacticRow(r["algo"], int(r["seed"]), int(r["step"]), r["tactic"], float(r["entropy"]), float(r["alpha"]))
+
+    return read_table(Path(path), FIELDS, "a tactics", make)
+
+
+def export(source: ResultsDB | Iterable[TacticRow], folder: str | Path, env: str, include_unfinished: bool = True):
+    """Write (or update) FOLDER/ENV_tactics.csv; as with the evaluations, each (algo, seed) the source
+    has replaces that run's rows as a whole and the others are kept. Returns (path, rows in the file)."""
+    path = csv_path(folder, env)
+    new = from_db(source, env, include_unfinished) if isinstance(source, ResultsDB) else list(source)
+    replaced = {(r.algo, r.seed) for r in new}
+    kept = [r for r in (read(path) if path.exists() else []) if (r.algo, r.seed) not in replaced]
+    merged = sorted(kept + new, key=lambda r: r.key)
+    if not merged:
+        return path, 0
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f, lineterminator="\n")  # \n: the file lives in git
+        writer.writerow(FIELDS)
+        writer.writerows((r.algo, r.seed, r.step, r.tactic, f"{r.entropy:.5g}", f"{r.alpha:.5g}") for r in merged)
+    return path, len(merged)
+
+
+def by_algorithm(rows: Iterable[TacticRow]) -> list[TacticCurves]:
+    """One curve set per algorithm: each tactic's entropy averaged over the seeds that have the step,
+    its temperature as their geometric mean (temperatures are compared on a log scale)."""
+    grouped: dict[str, dict[tuple[int, str], list[TacticRow]]] = {}
+    for r in rows:
+        grouped.setdefault(r.algo, {}).setdefault((r.step, r.tactic), []).append(r)
+    found = []
+    for algo, cells in grouped.items():
+        steps = sorted({step for step, _ in cells})
+        tactics = list(dict.fromkeys(tactic for _, tactic in sorted(cells, key=lambda k: k[0])))
+        seeds = {r.seed for cell in cells.values() for r in cell}
+        entropy = {t: _over_seeds(cells, steps, t, lambda c: np.mean([r.entropy for r in c])) for t in tactics}
+        alpha = {
+            t: _over_seeds(cells, steps, t, lambda c: np.exp(np.mean(np.log([r.alpha for r in c])))) for t in tactics
+        }
+        label = f"{algo} ({len(seeds)} seed{'s' if len(seeds) != 1 else ''}, mean)"
+        found.append(TacticCurves(label, np.array(steps), entropy, alpha))
+    return found
+
+
+def _over_seeds(cells: dict, steps: list[int], tactic: str, combine) -> np.ndarray:
+    """combine(the seeds' rows) at each step; NaN at a step no seed has for this tactic."""
+    return np.array([float(combine(cells[step, tactic])) if (step, tactic) in cells else math.nan for step in steps])
 
 
 def plot_tactics(runs: list[TacticCurves], out: Path, title: str) -> Path:
@@ -99,12 +239,17 @@ def plot_tactics(runs: list[TacticCurves], out: Path, title: str) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(len(runs), 2, figsize=(8, 2.0 * len(runs) + 0.6), dpi=100, sharex=True, squeeze=False)
+    fig, axes = plt.subplots(
+        len(runs), 2, figsize=(8, 2.0 * len(runs) + 0.6), dpi=100, sharex=True, sharey="col", squeeze=False
+    )  # one scale per column: rows are compared with each other
     for (left, right), run in zip(axes, runs, strict=True):
         for i, tactic in enumerate(run.entropy):
             color = f"C{i % 10}"
             left.plot(run.steps, run.entropy[tactic], lw=0.9, color=color, label=tactic)
             right.plot(run.steps, run.alpha[tactic], lw=0.9, color=color, label=tactic)
+        if len(run.entropy) > 1:  # the joint policy's entropy estimate: the tactics' log pi add up
+            total = np.sum(list(run.entropy.values()), axis=0)
+            left.plot(run.steps, total, lw=1.1, color="black", ls="--", label="sum")
         left.set_title(f"{run.label}: entropy estimate, -mean log pi_i", fontsize=8)
         right.set_title(f"{run.label}: temperature alpha_i", fontsize=8)
         right.set_yscale("log")

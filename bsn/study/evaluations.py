@@ -153,7 +153,7 @@ def from_run_dirs(run_dirs: Iterable[str | Path]) -> list[Evaluation]:
     return [rows[k] for k in sorted(rows)]
 
 
-def _read_csv(path: Path, fields: tuple[str, ...], kind: str, make) -> list:
+def read_table(path: Path, fields: tuple[str, ...], kind: str, make) -> list:
     """The rows of one of this module's CSVs, each through `make(row dict)`, sorted by key; a file
     without the columns, or with a value that is not a number, is an EvaluationsError naming it."""
     try:
@@ -183,7 +183,7 @@ def read(path: str | Path) -> list[Evaluation]:
             r["commit"],
         )
 
-    return _read_csv(Path(path), FIELDS, "an evaluations", make)
+    return read_table(Path(path), FIELDS, "an evaluations", make)
 
 
 def write(path: str | Path, rows: Iterable[Evaluation]) -> None:
@@ -260,7 +260,7 @@ def read_runs(path: str | Path) -> list[RunRecord]:
             r["cpu"],
         )
 
-    return _read_csv(path, RUN_FIELDS, "a runs", make)
+    return read_table(path, RUN_FIELDS, "a runs", make)
 
 
 def export_runs(db: ResultsDB, folder: str | Path, env: str, include_unfinished: bool = True) -> Path:
