@@ -423,12 +423,12 @@ def results_export(
     if run_dirs:
         if not env or len(env) != 1:
             raise _fail("exporting run directories needs one --env NAME (the file is OUT/NAME_evaluations.csv)")
-        with _user_errors(RunError, EvaluationsError, OSError):
+        with _user_errors(RunError, EvaluationsError, tactics.DiagnosticsError, OSError):
             done = export(from_run_dirs(run_dirs), out_dir, env[0])
             out.print(f"{done.path}: {done.rows} rows ({done.added} new, {done.changed} changed)", soft_wrap=True)
             _print_tactics(*tactics.export(tactics.from_run_dirs(run_dirs), out_dir, env[0]))
         return
-    with _user_errors(ResultsError, EvaluationsError, OSError):
+    with _user_errors(ResultsError, EvaluationsError, tactics.DiagnosticsError, RunError, OSError):
         db = ResultsDB.open_existing(workspace)
         for name in env or sorted({r["env"] for r in db.runs()}):
             done = export(db, out_dir, name, include_unfinished=not finished_only)
@@ -513,7 +513,7 @@ def plot(
                     _draw_env(curves, out_dir or path.parent, reference, ran)
                     _draw_committed_tactics(path.parent, curves.env, out_dir or path.parent, diagnostics)
         return
-    with _user_errors(ResultsError, RunError, OSError):
+    with _user_errors(ResultsError, RunError, tactics.DiagnosticsError, OSError):
         db = ResultsDB.open_existing(workspace)
         target = out_dir or workspace / "plots"
         for name in env or sorted({r["env"] for r in db.runs()}):
@@ -522,7 +522,7 @@ def plot(
                 err.print(f"{name}: no evaluations yet")
                 continue
             _draw_env(curves, target, reference, runs_from_db(db, name))
-            found = [curves for _, curves in tactics.workspace_runs(db, name)] if diagnostics else []
+            found = [run.curves for run in tactics.workspace_runs(db, name)] if diagnostics else []
             if diagnostics and not found:
                 err.print(f"{name}: no bsn run directory with per-tactic metrics here")
             elif diagnostics:
@@ -540,6 +540,9 @@ def _draw_committed_tactics(folder: Path, env: str, target: Path, asked: bool) -
             err.print(f"{env}: no {path.name} in {folder} (bsn results export writes it from a workspace)")
         return
     curves = tactics.by_algorithm(tactics.read(path))
+    if not curves:
+        err.print(f"{path}: no rows, so no {env}_tactics.png")
+        return
     title = f"{env}: per-tactic entropy and temperature, mean over seeds"
     out.print(f"wrote {tactics.plot_tactics(curves, target / f'{env}_tactics.png', title)}")
 

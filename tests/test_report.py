@@ -273,6 +273,24 @@ def test_tactic_metrics_are_averaged_on_the_evaluation_grid_and_over_seeds(tmp_p
     assert mean.alpha["hip"].tolist() == pytest.approx([2.0, 0.5])
 
 
+def test_the_last_interval_ends_at_the_final_step_and_intervals_are_means():
+    from bsn.study import diagnostics
+
+    nan = math.nan
+    curves = diagnostics.TacticCurves(
+        "x",
+        np.array([1000, 2000, 3000, 4000, 5000]),
+        {"hip": np.array([nan, 1.0, 2.0, 9.0, 4.0]), "knee": np.array([nan, 0.5, 0.5, 0.5, -1.0])},
+        {"hip": np.array([nan, 1.0, 1.0, 4.0, 2.0]), "knee": np.array([nan, 1.0, 1.0, 1.0, 1.0])},
+    )
+    # a run of 5,000 steps evaluated every 4,000: at 4,000 and at its last step, 5,000 (not 8,000)
+    rows = diagnostics.on_grid("b", 0, curves, every=4000, last_step=5000)
+    assert [(r.step, r.tactic) for r in rows] == [(4000, "hip"), (4000, "knee"), (5000, "hip"), (5000, "knee")]
+    assert [r.entropy for r in rows] == pytest.approx([4.0, 0.5, 4.0, -1.0])  # means, not medians
+    assert [r.alpha for r in rows] == pytest.approx([2.0, 1.0, 2.0, 1.0])
+    assert diagnostics.joint_entropy(curves)[1:].tolist() == pytest.approx([1.5, 2.5, 9.5, 3.0])
+
+
 def test_tactics_csv_round_trip_replaces_a_run_as_a_whole(tmp_path):
     from bsn.study import diagnostics
 
@@ -367,15 +385,83 @@ def test_cli_export_keeps_the_tactic_metrics_in_git_and_plot_from_draws_them(tmp
     drawn = runner.invoke(app, ["plot", "--from", "docs"])
     assert drawn.exit_code == 0, drawn.output
     assert (tmp_path / "docs" / "Hopper-v5_tactics.png").stat().st_size > 5000
-    (tmp_path / "docs" / "Hopper-v5_tactics.csv").unlink()
     (tmp_path / "docs" / "Hopper-v5_tactics.png").unlink()
+    (tmp_path / "docs" / "Hopper-v5_tactics.csv").write_text("algo,seed,step,tactic,entropy,alpha\n")
+    no_rows = runner.invoke(app, ["plot", "--from", "docs"])
+    assert no_rows.exit_code == 0 and "Hopper-v5_tactics.csv: no rows" in no_rows.stderr
+    (tmp_path / "docs" / "Hopper-v5_tactics.csv").write_text("algo,seed,step,tactic,entropy,alpha\nbsac,0,500\n")
+    short = runner.invoke(app, ["plot", "--from", "docs"])
+    assert short.exit_code == 1 and "line 2: fewer cells than columns" in short.stderr
+    (tmp_path / "docs" / "Hopper-v5_tactics.csv").unlink()
     asked = runner.invoke(app, ["plot", "--from", "docs", "--diagnostics"])
     assert asked.exit_code == 0 and "no Hopper-v5_tactics.csv in docs" in asked.stderr
+    quiet = runner.invoke(app, ["plot", "--from", "docs"])
+    assert quiet.exit_code == 0 and "tactics" not in quiet.stderr  # not asked: no file, no message
     assert not (tmp_path / "docs" / "Hopper-v5_tactics.png").exists()
+
+
+def _workspace_run(db, root, seed, steps, status="finished"):
+    run_dir = _bsn_run(root / "runs" / "Hopper-v5" / "bsac" / f"seed{seed}-{steps}", seed=seed)
+    rid = db.upsert_run(
+        f"Hopper-v5/bsac/seed{seed}/{steps}",
+        env="Hopper-v5",
+        algo="bsac",
+        seed=seed,
+        steps=steps,
+        config={},
+        versions={},
+        status=status,
+        run_dir=str(run_dir),
+    )
+    db.add_eval(rid, 1000, [1.0])
+    return run_dir
+
+
+def test_tactics_export_keeps_one_run_per_seed_and_leaves_unfinished_runs_out_when_asked(tmp_path):
+    from bsn.study import diagnostics
+
+    db = ResultsDB(tmp_path / "ws" / "results.db")
+    small = _workspace_run(db, tmp_path / "ws", seed=0, steps=1000)
+    large = _workspace_run(db, tmp_path / "ws", seed=0, steps=2000)  # the same seed, a larger budget
+    (large / "metrics.csv").write_text((large / "metrics.csv").read_text().replace(",1.0,", ",7.0,"))
+    _workspace_run(db, tmp_path / "ws", seed=1, steps=1000, status="interrupted")
+    assert small != large
+    _, count = diagnostics.export(db, tmp_path / "all", "Hopper-v5")
+    rows = diagnostics.read(tmp_path / "all" / "Hopper-v5_tactics.csv")
+    assert count == 8 and len({r.key for r in rows}) == 8  # one run per (algo, seed): no key twice
+    assert [r.entropy for r in rows if r.seed == 0 and r.step == 1000] == pytest.approx([(0.75 + 7.0) / 2, 1.875])
+    _, count = diagnostics.export(db, tmp_path / "done", "Hopper-v5", include_unfinished=False)
+    assert count == 4 and {r.seed for r in diagnostics.read(tmp_path / "done" / "Hopper-v5_tactics.csv")} == {0}
+
+
+def test_broken_run_files_are_messages_not_tracebacks(tmp_path):
+    runner = CliRunner()
+    db = ResultsDB(tmp_path / "ws" / "results.db")
+    run_dir = _workspace_run(db, tmp_path / "ws", seed=0, steps=1000)
+    metrics = (run_dir / "metrics.csv").read_text()
+    lines = metrics.splitlines()
+    cells = lines[-1].split(",")
+    cells[lines[0].split(",").index("tactic/hip/entropy")] = "0.5e"  # a number cut off mid-write
+    (run_dir / "metrics.csv").write_text("\n".join([*lines[:-1], ",".join(cells)]) + "\n")
+    cut = runner.invoke(app, ["results", "export", "--workspace", str(tmp_path / "ws"), "--out", str(tmp_path / "d")])
+    assert cut.exit_code == 1 and "metrics.csv:5:" in cut.stderr and "not a number" in cut.stderr, cut.output
+    assert cut.exception is None or isinstance(cut.exception, SystemExit)
+    (run_dir / "metrics.csv").write_text(metrics)
+    (run_dir / "config.json").write_text('{"spec": {"name": "tiny"')
+    broken = runner.invoke(
+        app, ["results", "export", "--workspace", str(tmp_path / "ws"), "--out", str(tmp_path / "d")]
+    )
+    assert broken.exit_code == 1 and "config.json: not JSON" in broken.stderr, broken.output
+    also = runner.invoke(app, ["results", "export", str(run_dir), "--env", "E", "--out", str(tmp_path / "d")])
+    assert also.exit_code == 1 and "config.json: not JSON" in also.stderr, also.output
+    (run_dir / "config.json").write_text('{"spec": {"name": "tiny", "train": [1]}, "seed": 0}')
+    odd = runner.invoke(app, ["results", "export", "--workspace", str(tmp_path / "ws"), "--out", str(tmp_path / "d")])
+    assert odd.exit_code == 1 and "spec.train is not a mapping" in odd.stderr, odd.output
 
 
 def test_cli_export_of_train_run_directories(tmp_path):
     from bsn.runs.run_dir import write_json
+    from bsn.study import diagnostics
 
     runs = []
     for seed in (0, 1):
@@ -390,6 +476,9 @@ def test_cli_export_of_train_run_directories(tmp_path):
     assert refused.exit_code == 1 and "needs one --env NAME" in refused.stderr
     done = runner.invoke(app, ["results", "export", *runs, "--env", "Walk", "--out", str(tmp_path / "docs")])
     assert done.exit_code == 0 and "Walk_evaluations.csv: 4 rows (4 new, 0 changed)" in done.stdout
+    assert "Walk_tactics.csv: 8 rows of per-tactic entropy and temperature" in done.stdout
+    tactic_rows = diagnostics.read(tmp_path / "docs" / "Walk_tactics.csv")
+    assert {(r.algo, r.seed, r.step) for r in tactic_rows} == {("tiny", s, t) for s in (0, 1) for t in (500, 1000)}
     rows = evaluations.read(tmp_path / "docs" / "Walk_evaluations.csv")
     assert [(r.algo, r.seed, r.step, r.mean, r.returns, r.commit) for r in rows] == [
         ("tiny", 0, 500, 1.5, (1.0, 2.0), "abc0"),

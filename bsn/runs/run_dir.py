@@ -62,7 +62,13 @@ class RunDir:
     def config(self) -> dict:
         if not self.exists():
             raise RunError(f"{self.path}: not a run directory (no {CONFIG})")
-        return read_json(self.config_file)
+        try:
+            config = read_json(self.config_file)
+        except ValueError as exc:  # a file cut off or edited by hand: json.JSONDecodeError
+            raise RunError(f"{self.config_file}: not JSON ({exc})") from None
+        if not isinstance(config, dict):
+            raise RunError(f"{self.config_file}: not a run's config (a JSON object)")
+        return config
 
     def write_config(self, config: dict) -> None:
         write_json(self.config_file, config)

@@ -58,10 +58,18 @@ def tactic_curves(run_dir: str | Path, label: str | None = None) -> TacticCurves
         return None
 
     def column(name: str) -> np.ndarray:
-        return np.array([float(r[name]) if r.get(name) else math.nan for r in rows])
+        values = []
+        for line, r in enumerate(rows, start=2):  # line 1 is the header
+            try:
+                values.append(float(r[name]) if r.get(name) else math.nan)
+            except (TypeError, ValueError):  # a cut-off last line, a cell that is not a number
+                raise DiagnosticsError(
+                    f"{files.metrics_file}:{line}: {name} is {r.get(name)!r}, not a number"
+                ) from None
+        return np.array(values)
 
     if label is None:
-        config = files.config() if files.exists() else {}
+        config = run_config(run_dir) if files.exists() else {}
         name = config.get("spec", {}).get("name", files.path.name)
         label = f"{name} seed {config['seed']}" if "seed" in config else name
     return TacticCurves(
@@ -70,6 +78,17 @@ def tactic_curves(run_dir: str | Path, label: str | None = None) -> TacticCurves
         {t: column(f"tactic/{t}/entropy") for t in tactics},
         {t: column(f"tactic/{t}/alpha") for t in tactics},
     )
+
+
+def run_config(run_dir: str | Path) -> dict:
+    """A run's config.json, with the keys the diagnostics read checked (RunError where there is
+    none or it is not JSON, DiagnosticsError where its spec is not one)."""
+    files = RunDir(run_dir)
+    config = files.config()
+    spec = config.get("spec", {})
+    if not isinstance(spec, dict) or not isinstance(spec.get("train") or {}, dict):
+        raise DiagnosticsError(f"{files.config_file}: spec or spec.train is not a mapping")
+    return config
 
 
 def env_of_run(run_dir: str | Path) -> str:
@@ -98,26 +117,36 @@ def by_env(run_dirs: list[str | Path]) -> dict[str, list[TacticCurves]]:
 
 
 def run_folder(db: ResultsDB, run) -> Path | None:
-    """Where a workspace's run lives: the folder it recorded, or, where that was relative to another
-    working directory or the workspace has moved, the same run in the workspace's runs/ layout."""
+    """Where a workspace's run lives: the absolute folder it recorded, else the same run in the
+    workspace's runs/ layout (a path recorded relative to another working directory, or a workspace
+    that has moved), else a relative path as recorded."""
     recorded = Path(run["run_dir"]) if run["run_dir"] else None
-    if recorded is not None and recorded.is_dir():
-        return recorded
     in_layout = db.path.parent / "runs" / run["env"] / run["algo"] / f"seed{run['seed']}-{run['steps']}"
-    return in_layout if in_layout.is_dir() else None
+    for folder in (recorded if recorded and recorded.is_absolute() else None, in_layout, recorded):
+        if folder is not None and folder.is_dir():
+            return folder
+    return None
 
 
-def workspace_runs(db: ResultsDB, env: str, include_unfinished: bool = True) -> list[tuple[dict, TacticCurves]]:
-    """The bsn runs a workspace recorded for an env with their per-tactic metrics (SB3 runs, and
-    run directories that are gone, are left out)."""
-    found = []
-    for run in db.runs(env=env):
+class WorkspaceRun(NamedTuple):
+    algo: str
+    seed: int
+    folder: Path
+    curves: TacticCurves
+
+
+def workspace_runs(db: ResultsDB, env: str, include_unfinished: bool = True) -> list[WorkspaceRun]:
+    """The bsn runs a workspace recorded for an env with their per-tactic metrics; SB3 runs and run
+    directories that are gone are left out. Two runs of one algorithm and seed (budgets of 100k and
+    1M) are one seed: the larger budget's run is the one kept, as in the evaluations."""
+    found: dict[tuple[str, int], WorkspaceRun] = {}
+    for run in sorted(db.runs(env=env), key=lambda r: (r["steps"], r["id"])):
         if run["status"] != "finished" and not include_unfinished:
             continue
         folder = run_folder(db, run)
         if folder and (curves := tactic_curves(folder, f"{run['algo']} seed {run['seed']}")):
-            found.append((dict(run), curves))
-    return found
+            found[run["algo"], int(run["seed"])] = WorkspaceRun(run["algo"], int(run["seed"]), folder, curves)
+    return list(found.values())
 
 
 # -- the committed file ------------------------------------------------------------------------
@@ -140,11 +169,14 @@ def csv_path(folder: str | Path, env: str) -> Path:
     return Path(folder) / f"{env}{SUFFIX}"
 
 
-def on_grid(algo: str, seed: int, curves: TacticCurves, every: int) -> list[TacticRow]:
-    """A run's tactic metrics averaged over each interval (k*every - every, k*every]; intervals with
-    no logged value (before updates start) give no row."""
+def on_grid(algo: str, seed: int, curves: TacticCurves, every: int, last_step: int | None = None) -> list[TacticRow]:
+    """A run's tactic metrics averaged over each interval (k*every - every, k*every], the last one
+    ending at the run's final step (where it evaluates last) when that is not a multiple of
+    `every`; intervals with no logged value (before updates start) give no row."""
     rows = []
     window = np.ceil(curves.steps / every).astype(int) * every
+    if last_step is not None:
+        window = np.minimum(window, last_step)
     for end in np.unique(window):
         inside = window == end
         for tactic in curves.entropy:
@@ -155,20 +187,29 @@ def on_grid(algo: str, seed: int, curves: TacticCurves, every: int) -> list[Tact
     return rows
 
 
-def _eval_every(folder: Path) -> int:
-    """The evaluation interval a run trained with (its config.json's spec; the spec's default where
-    the config does not say)."""
+def _on_its_grid(algo: str, seed: int, folder: Path, curves: TacticCurves) -> list[TacticRow]:
+    """on_grid with the evaluation interval and the final step the run trained with (config.json;
+    the spec's default interval where the config does not say)."""
     from bsn.spec.models import TrainConfig
 
-    train = RunDir(folder).config().get("spec", {}).get("train", {})
-    return int(train.get("eval_every", TrainConfig.model_fields["eval_every"].default))
+    config = run_config(folder)
+    train = config.get("spec", {}).get("train") or {}
+    every = train.get("eval_every", TrainConfig.model_fields["eval_every"].default)
+    try:
+        last = int(config["total_steps"]) if config.get("total_steps") is not None else None
+        return on_grid(algo, seed, curves, int(every), last)
+    except (TypeError, ValueError):
+        raise DiagnosticsError(
+            f"{RunDir(folder).config_file}: eval_every {every!r} or total_steps {config.get('total_steps')!r} "
+            "is not a number"
+        ) from None
 
 
 def from_db(db: ResultsDB, env: str, include_unfinished: bool = True) -> list[TacticRow]:
     """The tactic metrics of a workspace's bsn runs of an env on each run's evaluation grid."""
     rows = []
-    for run, curves in workspace_runs(db, env, include_unfinished):
-        rows += on_grid(run["algo"], int(run["seed"]), curves, _eval_every(run_folder(db, run)))
+    for run in workspace_runs(db, env, include_unfinished):
+        rows += _on_its_grid(run.algo, run.seed, run.folder, run.curves)
     return sorted(rows, key=lambda r: r.key)
 
 
@@ -176,9 +217,9 @@ def from_run_dirs(run_dirs: Iterable[str | Path]) -> list[TacticRow]:
     """The tactic metrics of `bsn train` run directories (algo = the spec's name), as from_db."""
     rows = []
     for path in run_dirs:
-        config = RunDir(path).config()
+        config = run_config(path)
         if curves := tactic_curves(path):
-            rows += on_grid(config["spec"]["name"], int(config["seed"]), curves, _eval_every(Path(path)))
+            rows += _on_its_grid(config["spec"]["name"], int(config["seed"]), Path(path), curves)
     return sorted(rows, key=lambda r: r.key)
 
 
@@ -232,6 +273,12 @@ def _over_seeds(cells: dict, steps: list[int], tactic: str, combine) -> np.ndarr
     return np.array([float(combine(cells[step, tactic])) if (step, tactic) in cells else math.nan for step in steps])
 
 
+def joint_entropy(curves: TacticCurves) -> np.ndarray:
+    """The joint policy's entropy estimate at each step: log pi(a) = sum_i log pi_i(a_i | parents),
+    so the tactics' -mean log pi_i add up."""
+    return np.sum(list(curves.entropy.values()), axis=0)
+
+
 def plot_tactics(runs: list[TacticCurves], out: Path, title: str) -> Path:
     """One row per run: its tactics' entropies (left) and temperatures (right, log scale)."""
     import matplotlib
@@ -247,9 +294,8 @@ def plot_tactics(runs: list[TacticCurves], out: Path, title: str) -> Path:
             color = f"C{i % 10}"
             left.plot(run.steps, run.entropy[tactic], lw=0.9, color=color, label=tactic)
             right.plot(run.steps, run.alpha[tactic], lw=0.9, color=color, label=tactic)
-        if len(run.entropy) > 1:  # the joint policy's entropy estimate: the tactics' log pi add up
-            total = np.sum(list(run.entropy.values()), axis=0)
-            left.plot(run.steps, total, lw=1.1, color="black", ls="--", label="sum")
+        if len(run.entropy) > 1:
+            left.plot(run.steps, joint_entropy(run), lw=1.1, color="black", ls="--", label="sum")
         left.set_title(f"{run.label}: entropy estimate, -mean log pi_i", fontsize=8)
         right.set_title(f"{run.label}: temperature alpha_i", fontsize=8)
         right.set_yscale("log")

@@ -167,6 +167,8 @@ def read_table(path: Path, fields: tuple[str, ...], kind: str, make) -> list:
         raise EvaluationsError(f"{path}: {exc.strerror or exc}") from None
     except ValueError as exc:  # a number that is not one
         raise EvaluationsError(f"{path}: line {reader.line_num}: {exc}") from None
+    except (TypeError, AttributeError):  # a line with fewer cells than the header: None for the rest
+        raise EvaluationsError(f"{path}: line {reader.line_num}: fewer cells than columns") from None
     return sorted(rows, key=lambda r: r.key)
 
 
