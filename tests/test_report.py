@@ -214,6 +214,18 @@ def test_cli_export_then_plot_from_the_csv_alone(tmp_path):
     assert "against" not in (tmp_path / "o" / "E.md").read_text()
     empty = runner.invoke(app, ["plot", "--from", str(tmp_path / "o")])
     assert empty.exit_code == 1 and "no *_evaluations.csv" in empty.stderr
+    assert not list(docs.glob("E_vs_*"))  # a bare reference draws no group figure
+
+
+def test_a_reference_that_names_its_rows_gets_its_own_figure(tmp_path):
+    from bsn.study.report import draw
+
+    db = _store(tmp_path / "results.db", _study())
+    written, _ = draw(load_curves(db, "E"), tmp_path / "o", ["sac=bsac,nope", "sb3-td3"])
+    names = sorted(p.name for p in written)
+    assert "E_vs_sac.png" in names and "E_vs_sac.svg" in names and not [n for n in names if "sb3-td3" in n]
+    svg = (tmp_path / "o" / "E_vs_sac.svg").read_text()
+    assert "bsac (n=3)" in svg and "sac (n=3)" in svg and "sb3-td3" not in svg  # only the group's curves
 
 
 # -- per-tactic diagnostics -----------------------------------------------------------------

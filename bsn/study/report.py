@@ -58,7 +58,9 @@ def load_csv(path: str | Path) -> Curves:
     return curves_of(evaluations.env_of(path), evaluations.read(path))
 
 
-def plot(curves: Curves, out_stem: Path) -> list[Path]:
+def plot(curves: Curves, out_stem: Path, title: str | None = None, reference: str | None = None) -> list[Path]:
+    """The band figure (ENV.png/.svg): each algorithm's mean over seeds and a 95% bootstrap band;
+    `reference`, where given, in black."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -70,11 +72,12 @@ def plot(curves: Curves, out_stem: Path) -> list[Path]:
         if not len(x):
             continue
         low, high = bootstrap_ci(y)
-        ax.plot(x, y.mean(0), label=f"{algo} (n={y.shape[0]})")
-        ax.fill_between(x, low, high, alpha=0.2)
+        color = {"color": "black"} if algo == reference else {}
+        (line,) = ax.plot(x, y.mean(0), label=f"{algo} (n={y.shape[0]})", **color)
+        ax.fill_between(x, low, high, alpha=0.2 if algo != reference else 0.12, color=line.get_color())
     ax.set_xlabel("environment steps")
     ax.set_ylabel("evaluation return (deterministic)")
-    ax.set_title(f"{curves.env}: mean and 95% bootstrap CI over seeds")
+    ax.set_title(title or f"{curves.env}: mean and 95% bootstrap CI over seeds")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     fig.tight_layout()
@@ -262,10 +265,17 @@ def draw(
     runs: Iterable[evaluations.RunRecord] = (),
 ) -> tuple[list[Path], str]:
     """Every figure and table of one env into `out_dir`: ENV.png/.svg (band), ENV_seeds.png and
-    ENV.md (`report`). Returns the files written and the markdown."""
+    ENV.md (`report`); for each reference that names its rows (REF=A,B), ENV_vs_REF.png/.svg with
+    only those curves (seven bands in one figure cannot be told apart). Returns the files written
+    and the markdown."""
     out_dir = Path(out_dir)
     stem = out_dir / curves.env
     written = [*plot(curves, stem), plot_seeds(curves, stem)]
+    for label, rows in map(parse_reference, [reference] if isinstance(reference, str) else reference):
+        if rows and (present := [a for a in [label, *rows] if a in curves.steps]):
+            group = Curves(curves.env, {a: curves.steps[a] for a in present}, {a: curves.returns[a] for a in present})
+            title = f"{curves.env}: against {label} (black); mean, 95% bootstrap CI"
+            written += plot(group, out_dir / f"{curves.env}_vs_{label}", title, reference=label)
     text = report(curves, reference, runs)
     md = out_dir / f"{curves.env}.md"
     md.write_text(text)
