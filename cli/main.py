@@ -50,6 +50,15 @@ def _user_errors(*known: type[Exception]):
         raise _fail(str(exc)) from None
 
 
+def _stop_on_sigterm() -> None:
+    """SIGTERM (from `timeout`, `kill`, a batch scheduler ending a job) stops training as Ctrl-C
+    does: the run saves a checkpoint and can be resumed, instead of losing what it did since the
+    last one."""
+    import signal
+
+    signal.signal(signal.SIGTERM, signal.default_int_handler)
+
+
 def _headless_gl() -> None:
     """Offscreen rendering through EGL unless the user chose a GL; must precede MuJoCo's GL import."""
     import os
@@ -194,6 +203,7 @@ def train(
     from bsn.training.trainer import resume as resume_run
     from bsn.training.trainer import train as train_run
 
+    _stop_on_sigterm()
     with _user_errors(TrainingError, CheckpointError, EnvError, RobotModelError, OSError):
         if resume is not None:
             if spec is not None or set_:
@@ -220,9 +230,9 @@ def train(
     summary = f"{result.status} at step {result.step}" + (
         f", last evaluation return {last:.1f}" if last is not None else ""
     )
-    out.print(f"{summary}\nrun directory: {result.run_dir}")
+    out.print(f"{summary}\nrun directory: {result.run_dir}", soft_wrap=True)  # paths whole, to copy
     if result.status == "interrupted":
-        out.print(f"continue with: bsn train --resume {result.run_dir}")
+        out.print(f"continue with: bsn train --resume {result.run_dir}", soft_wrap=True)
         raise typer.Exit(130)
 
 
@@ -335,24 +345,32 @@ def compare(
     from bsn.study.compare import CompareError, parse_algos
     from bsn.study.compare import compare as run_compare
 
-    with _user_errors(CompareError):
-        outcomes = run_compare(
-            env,
-            parse_algos(algos),
-            list(range(seeds)),
-            steps,
-            eval_every=eval_every,
-            eval_episodes=eval_episodes,
-            workspace=workspace,
-            workers=workers,
-            use_ray=ray or ray_address is not None,
-            ray_address=ray_address,
-            progress_every=progress_every,
-            precision=precision,
-            device=device,
-            committed=committed,
-            log=out.print,
+    _stop_on_sigterm()
+    try:
+        with _user_errors(CompareError):
+            outcomes = run_compare(
+                env,
+                parse_algos(algos),
+                list(range(seeds)),
+                steps,
+                eval_every=eval_every,
+                eval_episodes=eval_episodes,
+                workspace=workspace,
+                workers=workers,
+                use_ray=ray or ray_address is not None,
+                ray_address=ray_address,
+                progress_every=progress_every,
+                precision=precision,
+                device=device,
+                committed=committed,
+                log=out.print,
+            )
+    except KeyboardInterrupt:
+        err.print(
+            f"interrupted: the runs under way saved checkpoints; rerun the same command to resume ({workspace})",
+            soft_wrap=True,
         )
+        raise typer.Exit(130) from None
     failed = [o for o in outcomes if o["status"] == "failed"]
     for o in failed:
         err.print(f"failed: {o['key']}: {o.get('message', '')}", markup=False)

@@ -97,3 +97,35 @@ def test_train_rejects_an_mjcf_robot_clearly(write_spec):
     )
     result = runner.invoke(app, ["train", str(spec), "--steps", "10", "--no-progress"])
     assert result.exit_code == 1 and "training needs a reward: give the robot a task" in result.stderr
+
+
+def test_sigterm_stops_bsn_train_with_a_checkpoint_to_resume(write_spec, tmp_path):
+    """`timeout` or a batch scheduler ends `bsn train` with SIGTERM: it stops as Ctrl-C does."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from bsn.runs.checkpoint import step_of
+    from bsn.runs.run_dir import RunDir
+    from conftest import TINY_HOPPER
+
+    spec = write_spec(
+        TINY_HOPPER + "train: {random_steps: 100, learning_starts: 100, batch_size: 32, compile: false}\n"
+    )
+    run_dir = tmp_path / "run"
+    command = [sys.executable, "-m", "bsn_cli.main", "train", str(spec), "--steps", "50000", "--run-dir", str(run_dir)]
+    command += ["--eval-every", "500", "--eval-episodes", "1", "--threads", "1", "--no-progress"]
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    proc = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    evaluations, deadline = run_dir / "evaluations.csv", time.monotonic() + 300
+    while not (evaluations.exists() and len(evaluations.read_text().splitlines()) > 2):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130 and "Traceback" not in stderr, stderr
+    assert "interrupted at step" in stdout and f"continue with: bsn train --resume {run_dir}" in stdout
+    saved = RunDir(run_dir).checkpoints()
+    assert saved and 1000 <= step_of(saved[-1]) < 50000  # written at the stop, not only at 25k

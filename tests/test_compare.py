@@ -51,8 +51,10 @@ def test_compare_runs_skips_and_resumes(write_spec, tmp_path, monkeypatch):
         original(self)
 
     monkeypatch.setattr(Trainer, "_env_step", interrupt)
-    cut = compare("Hopper-v5", algos[:1], [1], 200, eval_every=100, eval_episodes=1, workspace=ws, log=lambda *_: None)
-    assert cut[0]["status"] == "interrupted"
+    # A Ctrl-C stops the sweep, not only the run: seed 2's job after it never starts.
+    with pytest.raises(KeyboardInterrupt):
+        compare("Hopper-v5", algos[:1], [1, 2], 200, eval_every=100, eval_episodes=1, workspace=ws, log=lambda *_: None)
+    assert db.run("Hopper-v5/bsac/seed1/200")["status"] == "interrupted" and db.run("Hopper-v5/bsac/seed2/200") is None
     # After its first evaluation a running run already holds its time so far (a killed one keeps it).
     assert seen["row"]["status"] == "running" and seen["row"]["wall_s"] > 0
     first_segment = db.run("Hopper-v5/bsac/seed1/200")["wall_s"]
@@ -142,7 +144,8 @@ def test_an_unfinished_run_of_a_changed_spec_starts_again(write_spec, tmp_path, 
         original(self)
 
     monkeypatch.setattr(Trainer, "_env_step", interrupt)
-    assert compare("Hopper-v5", parse_algos(f"bsac:{spec}"), [0], 200, **quiet)[0]["status"] == "interrupted"
+    with pytest.raises(KeyboardInterrupt):
+        compare("Hopper-v5", parse_algos(f"bsac:{spec}"), [0], 200, **quiet)
     monkeypatch.setattr(Trainer, "_env_step", original)
     changed = write_spec(TINY.replace("batch_size: 32", "batch_size: 16"), "changed.yaml")
     assert compare("Hopper-v5", parse_algos(f"bsac:{changed}"), [0], 200, **quiet)[0]["status"] == "finished"
@@ -317,3 +320,42 @@ def test_a_second_compare_on_a_busy_workspace_is_refused(write_spec, tmp_path):
         log=lambda *_: None,
     )
     assert outcomes[0]["status"] == "finished"  # the lock went with its holder
+
+
+def test_sigterm_stops_a_parallel_sweep_with_checkpoints_and_starts_nothing_new(write_spec, tmp_path):
+    """`timeout`, `kill` or a batch scheduler sends SIGTERM to `bsn compare` alone: the runs under
+    way in its workers save a checkpoint and are marked interrupted, the jobs not begun never start,
+    and the command exits 130; rerunning it resumes them."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from bsn.runs.checkpoint import step_of
+
+    # no periodic checkpoint before the end: the one found afterwards is the stop's
+    spec = write_spec(TINY.replace("checkpoint_every: 100", "checkpoint_every: 40000"))
+    ws = tmp_path / "ws"
+    command = [sys.executable, "-m", "bsn_cli.main", "compare", "--env", "Hopper-v5", "--seeds", "3"]
+    command += ["--steps", "50000", "--workers", "2", "--algos", f"bsac:{spec}", "--workspace", str(ws)]
+    command += ["--eval-every", "500", "--eval-episodes", "1", "--progress-every", "0"]
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    proc = subprocess.Popen(command, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    evaluations = [ws / "runs" / "Hopper-v5" / "bsac" / f"seed{s}-50000" / "evaluations.csv" for s in (0, 1)]
+    deadline = time.monotonic() + 300
+    while not all(p.exists() and len(p.read_text().splitlines()) > 2 for p in evaluations):
+        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
+        time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    _, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 130, stderr
+    assert "rerun the same command to resume" in stderr and "Traceback" not in stderr
+    db = ResultsDB(ws / "results.db")
+    for seed in (0, 1):
+        run = db.run(f"Hopper-v5/bsac/seed{seed}/50000")
+        assert run["status"] == "interrupted", (dict(run), stderr)
+        saved = RunDir(run["run_dir"]).checkpoints()
+        assert len(saved) == 1 and 1000 <= step_of(saved[0]) < 50000  # written at the stop
+    assert db.run("Hopper-v5/bsac/seed2/50000") is None  # queued, never begun
+    assert not (ws / "runs" / "Hopper-v5" / "bsac" / "seed2-50000").exists()

@@ -6,7 +6,7 @@ import pytest
 import torch
 
 from bsn.runs import checkpoint
-from bsn.runs.run_dir import read_csv
+from bsn.runs.run_dir import RunDir, read_csv
 from bsn.training.trainer import Trainer, TrainingError, resume, train
 from conftest import TINY_HOPPER, broken_toolchain
 
@@ -40,6 +40,20 @@ def run_tiny(write_spec, tmp_path, name, steps=300, seed=0, log=lambda *_: None,
         log=log,
         **kw,
     )
+
+
+def test_should_stop_interrupts_with_a_checkpoint_that_resumes(write_spec, tmp_path):
+    asked = []
+
+    def stop_at_130():  # asked before each step: True before step 131 is taken
+        asked.append(1)
+        return len(asked) > 130
+
+    stopped = run_tiny(write_spec, tmp_path, "r", should_stop=stop_at_130)
+    assert stopped.status == "interrupted" and stopped.step == 130
+    assert [p.name for p in RunDir(stopped.run_dir).checkpoints()][-1] == "ckpt_0000000130.pt"
+    resumed = resume(stopped.run_dir, progress=False, log=lambda *_: None, should_stop=lambda: False)
+    assert resumed.status == "finished" and resumed.step == 300
 
 
 def test_run_directory_contents(write_spec, tmp_path):

@@ -136,8 +136,47 @@ def plan(
     return jobs
 
 
+# A worker process's state for a clean stop (Ctrl-C, or SIGTERM from `timeout` or a batch
+# scheduler): the first signal interrupts the run under way, which saves a checkpoint; later ones
+# are ignored, so they cannot cut that checkpoint short; a job handed over after it never starts.
+_stopping = False
+_running = False
+
+
+def _on_stop_signal(signum, frame) -> None:
+    global _stopping
+    if _stopping:
+        return
+    _stopping = True
+    if _running:
+        raise KeyboardInterrupt
+
+
+def _stop_asked() -> bool:
+    return _stopping
+
+
+def _worker_init() -> None:
+    import signal
+
+    signal.signal(signal.SIGINT, _on_stop_signal)
+    signal.signal(signal.SIGTERM, _on_stop_signal)
+
+
 def run_job(job: dict) -> dict:
     """Run (or skip, or resume) one job; safe in a worker process or a Ray task."""
+    global _running
+    key = run_key(job["env"], job["label"], job["seed"], job["steps"])
+    if _stopping:
+        return {"key": key, "status": "not started"}
+    _running = True
+    try:
+        return _run_job(job)
+    finally:
+        _running = False
+
+
+def _run_job(job: dict) -> dict:
     import torch
 
     torch.set_num_threads(job["threads"])
@@ -193,7 +232,7 @@ def run_job(job: dict) -> dict:
             if files.exists() and checkpoints:
                 step = checkpoint.step_of(checkpoints[-1])
                 db.clear_evals_after(run_id, step)
-                result = resume(run_dir, progress=False, log=lambda *_: None, on_eval=record)
+                result = resume(run_dir, progress=False, log=lambda *_: None, on_eval=record, should_stop=_stop_asked)
             else:
                 if run_dir.exists():
                     import shutil
@@ -208,6 +247,7 @@ def run_job(job: dict) -> dict:
                     progress=False,
                     log=lambda *_: None,
                     on_eval=record,
+                    should_stop=_stop_asked,
                 )
             status = "finished" if result.status == "finished" else "interrupted"
         else:
@@ -391,13 +431,32 @@ def _run_jobs(jobs: list[dict], workers: int, use_ray: bool, ray_address: str | 
         for job in jobs:
             outcomes.append(run_job(job))
             log(f"[{len(outcomes)}/{len(jobs)}] {outcomes[-1]['key']}: {outcomes[-1]['status']}")
+            if outcomes[-1]["status"] == "interrupted":  # the trainer caught a Ctrl-C: stop the sweep
+                raise KeyboardInterrupt
     else:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
-        with ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-            futures = [pool.submit(run_job, job) for job in jobs]
-            for future in as_completed(futures):
-                outcomes.append(future.result())
-                log(f"[{len(outcomes)}/{len(jobs)}] {outcomes[-1]['key']}: {outcomes[-1]['status']}")
+        _run_in_pool(jobs, workers, outcomes, log)
     return outcomes
+
+
+def _run_in_pool(jobs: list[dict], workers: int, outcomes: list[dict], log) -> None:
+    """The jobs on `workers` processes. On a Ctrl-C or SIGTERM (KeyboardInterrupt here) the jobs not
+    begun are cancelled, the runs under way are interrupted, save their checkpoints and are marked
+    interrupted, and KeyboardInterrupt goes on up once they have."""
+    import multiprocessing
+    import signal
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init)
+    try:
+        futures = [pool.submit(run_job, job) for job in jobs]
+        for future in as_completed(futures):
+            outcomes.append(future.result())
+            log(f"[{len(outcomes)}/{len(jobs)}] {outcomes[-1]['key']}: {outcomes[-1]['status']}")
+    except KeyboardInterrupt:
+        log("stopping: the runs under way save a checkpoint (rerun the same command to resume them)")
+        pool.shutdown(wait=False, cancel_futures=True)
+        for child in multiprocessing.active_children():  # a SIGTERM reached only this process
+            os.kill(child.pid, signal.SIGINT)
+        raise
+    finally:
+        pool.shutdown(wait=True)

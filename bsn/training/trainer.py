@@ -95,6 +95,9 @@ class Trainer:
         self.eval_log = CsvLog(self.files.evaluations_file)
         self._tb = None
         self.on_eval: Callable[[dict], None] | None = None  # e.g. bsn compare's results store
+        # asked before every step; True stops the run as Ctrl-C does (a stop signal whose
+        # KeyboardInterrupt landed somewhere that swallowed it, e.g. inside torch's compiler)
+        self.should_stop: Callable[[], bool] | None = None
 
     # -- the loop ----------------------------------------------------------------
     def run(self, log: Callable[[str], None] = print) -> TrainResult:
@@ -105,6 +108,8 @@ class Trainer:
         try:
             with bar:
                 while self.step < self.total_steps:
+                    if self.should_stop is not None and self.should_stop():
+                        raise KeyboardInterrupt
                     self._env_step()
                     first_compiled = compile_pending and self._learning()  # (a resumed run may refill first)
                     if first_compiled:
@@ -308,10 +313,12 @@ def train(
     progress: bool = True,
     log: Callable[[str], None] = print,
     on_eval: Callable[[dict], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
 ) -> TrainResult:
     """Train a spec with BSAC and return the run. `spec` may be a Spec or a path to one.
 
-    `on_eval(record)` is called after every evaluation with {"step", "mean", "std", "returns"}."""
+    `on_eval(record)` is called after every evaluation with {"step", "mean", "std", "returns"};
+    `should_stop()` before every step: True interrupts the run (checkpoint, status "interrupted")."""
     spec_text = None
     if not isinstance(spec, Spec):
         spec_text = Path(spec).read_text()
@@ -345,7 +352,7 @@ def train(
         )
     runtime = _resolve_runtime(spec.train, spec.train.total_steps, 0, threads, log)
     trainer = Trainer(spec, run_dir, seed, spec.train.total_steps, threads, progress, spec_text, runtime)
-    trainer.on_eval = on_eval
+    trainer.on_eval, trainer.should_stop = on_eval, should_stop
     trainer.files.write_config(
         {
             "spec": spec.model_dump(mode="json"),
@@ -394,8 +401,10 @@ def resume(
     progress: bool = True,
     log: Callable[[str], None] = print,
     on_eval: Callable[[dict], None] | None = None,
+    should_stop: Callable[[], bool] | None = None,
 ) -> TrainResult:
-    """Continue a run from its newest checkpoint, exactly where it stopped."""
+    """Continue a run from its newest checkpoint, exactly where it stopped (`on_eval`, `should_stop`:
+    as in `train`)."""
     run_dir = Path(run_dir)
     try:
         spec, config = RunDir(run_dir).spec()
@@ -428,7 +437,7 @@ def resume(
     config.setdefault("runtime_history", []).append({"from_step": int(state["step"]), **runtime.as_dict()})
     RunDir(run_dir).write_config(config)
     trainer = Trainer(spec, run_dir, int(config["seed"]), total, threads, progress, runtime=runtime)
-    trainer.on_eval = on_eval
+    trainer.on_eval, trainer.should_stop = on_eval, should_stop
     trainer.load_checkpoint(state)
     log(f"resuming {spec.name} at step {trainer.step} of {total} -> {run_dir}")
     return trainer.run(log)
