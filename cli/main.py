@@ -50,13 +50,22 @@ def _user_errors(*known: type[Exception]):
         raise _fail(str(exc)) from None
 
 
-def _stop_on_sigterm() -> None:
+@contextmanager
+def _stop_on_sigterm():
     """SIGTERM (from `timeout`, `kill`, a batch scheduler ending a job) stops training as Ctrl-C
     does: the run saves a checkpoint and can be resumed, instead of losing what it did since the
-    last one."""
+    last one. The previous handler comes back afterwards (the CLI also runs inside tests)."""
     import signal
+    import threading
 
-    signal.signal(signal.SIGTERM, signal.default_int_handler)
+    if threading.current_thread() is not threading.main_thread():  # only the main thread may set one
+        yield
+        return
+    previous = signal.signal(signal.SIGTERM, signal.default_int_handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _headless_gl() -> None:
@@ -203,8 +212,7 @@ def train(
     from bsn.training.trainer import resume as resume_run
     from bsn.training.trainer import train as train_run
 
-    _stop_on_sigterm()
-    with _user_errors(TrainingError, CheckpointError, EnvError, RobotModelError, OSError):
+    with _stop_on_sigterm(), _user_errors(TrainingError, CheckpointError, EnvError, RobotModelError, OSError):
         if resume is not None:
             if spec is not None or set_:
                 raise _fail("--resume continues a run with its recorded spec; do not pass a spec or --set")
@@ -345,9 +353,8 @@ def compare(
     from bsn.study.compare import CompareError, parse_algos
     from bsn.study.compare import compare as run_compare
 
-    _stop_on_sigterm()
     try:
-        with _user_errors(CompareError):
+        with _stop_on_sigterm(), _user_errors(CompareError):
             outcomes = run_compare(
                 env,
                 parse_algos(algos),
@@ -369,6 +376,7 @@ def compare(
         err.print(
             f"interrupted: the runs under way saved checkpoints; rerun the same command to resume ({workspace})",
             soft_wrap=True,
+            markup=False,
         )
         raise typer.Exit(130) from None
     failed = [o for o in outcomes if o["status"] == "failed"]

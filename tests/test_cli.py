@@ -118,13 +118,21 @@ def test_sigterm_stops_bsn_train_with_a_checkpoint_to_resume(write_spec, tmp_pat
     command = [sys.executable, "-m", "bsn_cli.main", "train", str(spec), "--steps", "50000", "--run-dir", str(run_dir)]
     command += ["--eval-every", "500", "--eval-episodes", "1", "--threads", "1", "--no-progress"]
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
-    proc = subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    evaluations, deadline = run_dir / "evaluations.csv", time.monotonic() + 300
-    while not (evaluations.exists() and len(evaluations.read_text().splitlines()) > 2):
-        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
-        time.sleep(0.5)
-    proc.send_signal(signal.SIGTERM)
-    stdout, stderr = proc.communicate(timeout=120)
+    proc = subprocess.Popen(
+        command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
+    try:
+        evaluations, deadline = run_dir / "evaluations.csv", time.monotonic() + 300
+        while not (evaluations.exists() and len(evaluations.read_text().splitlines()) > 2):
+            assert proc.poll() is None, f"exited {proc.returncode} before training got going"
+            assert time.monotonic() < deadline, "no two evaluations in time"
+            time.sleep(0.5)
+        proc.send_signal(signal.SIGTERM)
+        stdout, stderr = proc.communicate(timeout=120)
+    finally:  # never leave a run going on the CI machine's cores
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
     assert proc.returncode == 130 and "Traceback" not in stderr, stderr
     assert "interrupted at step" in stdout and f"continue with: bsn train --resume {run_dir}" in stdout
     saved = RunDir(run_dir).checkpoints()

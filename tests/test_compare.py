@@ -327,10 +327,8 @@ def test_sigterm_stops_a_parallel_sweep_with_checkpoints_and_starts_nothing_new(
     way in its workers save a checkpoint and are marked interrupted, the jobs not begun never start,
     and the command exits 130; rerunning it resumes them."""
     import os
-    import signal
     import subprocess
     import sys
-    import time
 
     from bsn.runs.checkpoint import step_of
 
@@ -341,14 +339,21 @@ def test_sigterm_stops_a_parallel_sweep_with_checkpoints_and_starts_nothing_new(
     command += ["--steps", "50000", "--workers", "2", "--algos", f"bsac:{spec}", "--workspace", str(ws)]
     command += ["--eval-every", "500", "--eval-episodes", "1", "--progress-every", "0"]
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
-    proc = subprocess.Popen(command, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    evaluations = [ws / "runs" / "Hopper-v5" / "bsac" / f"seed{s}-50000" / "evaluations.csv" for s in (0, 1)]
-    deadline = time.monotonic() + 300
-    while not all(p.exists() and len(p.read_text().splitlines()) > 2 for p in evaluations):
-        assert proc.poll() is None and time.monotonic() < deadline, proc.communicate()
-        time.sleep(0.5)
-    proc.send_signal(signal.SIGTERM)
-    _, stderr = proc.communicate(timeout=300)
+    proc = subprocess.Popen(
+        command,
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+    )
+    try:
+        stderr = _stop_after(
+            proc, evaluations_of=[ws / "runs" / "Hopper-v5" / "bsac" / f"seed{s}-50000" for s in (0, 1)]
+        )
+    finally:  # never leave a sweep running on the CI machine's cores
+        _kill_group(proc)
     assert proc.returncode == 130, stderr
     assert "rerun the same command to resume" in stderr and "Traceback" not in stderr
     db = ResultsDB(ws / "results.db")
@@ -359,3 +364,27 @@ def test_sigterm_stops_a_parallel_sweep_with_checkpoints_and_starts_nothing_new(
         assert len(saved) == 1 and 1000 <= step_of(saved[0]) < 50000  # written at the stop
     assert db.run("Hopper-v5/bsac/seed2/50000") is None  # queued, never begun
     assert not (ws / "runs" / "Hopper-v5" / "bsac" / "seed2-50000").exists()
+
+
+def _stop_after(proc, evaluations_of, deadline_s=300):
+    """SIGTERM once every run directory given has two evaluations; the command's stderr."""
+    import signal
+    import time
+
+    deadline = time.monotonic() + deadline_s
+    files = [folder / "evaluations.csv" for folder in evaluations_of]
+    while not all(f.exists() and len(f.read_text().splitlines()) > 2 for f in files):
+        assert proc.poll() is None, f"exited {proc.returncode} before the runs got going"
+        assert time.monotonic() < deadline, "the runs did not reach two evaluations in time"
+        time.sleep(0.5)
+    proc.send_signal(signal.SIGTERM)
+    return proc.communicate(timeout=deadline_s)[1]
+
+
+def _kill_group(proc):
+    import os
+    import signal
+
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()

@@ -452,11 +452,19 @@ def _run_in_pool(jobs: list[dict], workers: int, outcomes: list[dict], log) -> N
         for future in as_completed(futures):
             outcomes.append(future.result())
             log(f"[{len(outcomes)}/{len(jobs)}] {outcomes[-1]['key']}: {outcomes[-1]['status']}")
+            if outcomes[-1]["status"] in ("interrupted", "not started"):  # a worker was signalled alone
+                raise KeyboardInterrupt
     except KeyboardInterrupt:
         log("stopping: the runs under way save a checkpoint (rerun the same command to resume them)")
-        pool.shutdown(wait=False, cancel_futures=True)
         for child in multiprocessing.active_children():  # a SIGTERM reached only this process
             os.kill(child.pid, signal.SIGINT)
+        # Wait for the workers to save and record their runs before going on up (and releasing the
+        # workspace lock); further signals here would only cut that short.
+        previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, signal.SIGTERM)}
+        try:
+            pool.shutdown(wait=True, cancel_futures=True)
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
         raise
-    finally:
-        pool.shutdown(wait=True)
+    pool.shutdown(wait=True)
