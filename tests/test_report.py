@@ -339,18 +339,7 @@ def test_cli_diagnostics_of_run_dirs_and_of_a_workspace(tmp_path):
 
     db = ResultsDB(tmp_path / "ws" / "results.db")
     for seed, run_dir in enumerate(runs):
-        rid = db.upsert_run(
-            f"Hopper-v5/bsac/seed{seed}/1000",
-            env="Hopper-v5",
-            algo="bsac",
-            seed=seed,
-            steps=1000,
-            config={},
-            versions={},
-            status="finished",
-            run_dir=str(run_dir),
-        )
-        db.add_eval(rid, 1000, [1.0, 2.0])
+        _record_run(db, seed, 1000, str(run_dir))
     ws = runner.invoke(app, ["plot", "--workspace", str(tmp_path / "ws"), "--diagnostics"])
     assert ws.exit_code == 0, ws.output
     assert (tmp_path / "ws" / "plots" / "Hopper-v5_tactics.png").stat().st_size > 5000
@@ -364,18 +353,7 @@ def test_cli_export_keeps_the_tactic_metrics_in_git_and_plot_from_draws_them(tmp
     for seed in (0, 1):
         # in the workspace's runs/ layout, but recorded relative to another working directory
         _bsn_run(tmp_path / "ws" / "runs" / "Hopper-v5" / "bsac" / f"seed{seed}-1000", seed=seed)
-        rid = db.upsert_run(
-            f"Hopper-v5/bsac/seed{seed}/1000",
-            env="Hopper-v5",
-            algo="bsac",
-            seed=seed,
-            steps=1000,
-            config={},
-            versions={},
-            status="finished",
-            run_dir=f"elsewhere/runs/Hopper-v5/bsac/seed{seed}-1000",
-        )
-        db.add_eval(rid, 1000, [1.0, 2.0])
+        _record_run(db, seed, 1000, f"elsewhere/runs/Hopper-v5/bsac/seed{seed}-1000")
     db.upsert_run(
         "Hopper-v5/sb3-sac/seed0/1000",
         env="Hopper-v5",
@@ -412,8 +390,8 @@ def test_cli_export_keeps_the_tactic_metrics_in_git_and_plot_from_draws_them(tmp
     assert not (tmp_path / "docs" / "Hopper-v5_tactics.png").exists()
 
 
-def _workspace_run(db, root, seed, steps, status="finished"):
-    run_dir = _bsn_run(root / "runs" / "Hopper-v5" / "bsac" / f"seed{seed}-{steps}", seed=seed)
+def _record_run(db, seed, steps, run_dir, status="finished"):
+    """A bsac run of Hopper-v5 in a results store, with one evaluation at step 1000."""
     rid = db.upsert_run(
         f"Hopper-v5/bsac/seed{seed}/{steps}",
         env="Hopper-v5",
@@ -423,9 +401,14 @@ def _workspace_run(db, root, seed, steps, status="finished"):
         config={},
         versions={},
         status=status,
-        run_dir=str(run_dir),
+        run_dir=run_dir,
     )
-    db.add_eval(rid, 1000, [1.0])
+    db.add_eval(rid, 1000, [1.0, 2.0])
+
+
+def _workspace_run(db, root, seed, steps, status="finished"):
+    run_dir = _bsn_run(root / "runs" / "Hopper-v5" / "bsac" / f"seed{seed}-{steps}", seed=seed)
+    _record_run(db, seed, steps, str(run_dir), status)
     return run_dir
 
 
