@@ -237,7 +237,7 @@ def test_interrupted_sb3_run_resumes_from_its_checkpoint(tmp_path, monkeypatch):
 
     def evaluate(*args, **kw):
         evaluated.append(len(evaluated))
-        if len(evaluated) == interrupt_at[0]:  # the 3rd: the evaluation at step 300, after the checkpoint at 200
+        if len(evaluated) == interrupt_at[0]:  # the 3rd: a Ctrl-C during the evaluation at step 300
             raise KeyboardInterrupt
         return real_evaluate(*args, **kw)
 
@@ -250,16 +250,40 @@ def test_interrupted_sb3_run_resumes_from_its_checkpoint(tmp_path, monkeypatch):
     assert run["status"] == "interrupted"
     run_dir = tmp_path / "ws" / "runs" / "Hopper-v5" / "sb3-sac" / "seed0-400"
     ckpt, step = baselines.latest_checkpoint(run_dir)
-    assert step == 200 and (ckpt / "replay_buffer.pkl").exists()
+    assert step == 300 and (ckpt / "replay_buffer.pkl").exists()  # saved at the stop, not the 200 before
+    assert [e["step"] for e in db.evals(run["id"])] == [100, 200]
 
     evaluated.clear()
     interrupt_at[0] = None
     outcome = compare("Hopper-v5", parse_algos("sb3-sac"), [0], 400, **kw)
     assert outcome[0]["status"] == "finished"
-    assert len(evaluated) == 2  # only 300 and 400 were evaluated again: training went on from 200
+    assert len(evaluated) == 2  # 300, the evaluation the stop cut short, then 400: training went on from 300
     assert [e["step"] for e in db.evals(run["id"])] == [100, 200, 300, 400]
     assert [r["step"] for r in read_csv(run_dir / "evaluations.csv")] == ["100", "200", "300", "400"]
     assert baselines.latest_checkpoint(run_dir) is None  # finished runs drop their checkpoint
+
+
+def test_sb3_run_asked_to_stop_saves_where_it_is_and_resumes_on_the_evaluation_grid(tmp_path, monkeypatch):
+    import bsn.study.baselines as baselines
+    from bsn.runs.run_dir import read_csv
+
+    monkeypatch.setitem(baselines.ZOO, "sac", {**baselines.ZOO["sac"], "buffer_size": 2_000, "learning_starts": 100})
+    asked = []
+
+    def should_stop() -> bool:  # asked once a step: True at step 250, between two evaluations
+        asked.append(1)
+        return len(asked) >= 250
+
+    kw = dict(eval_every=100, eval_episodes=1, eval_seed=7, checkpoint_every=10_000)
+    with pytest.raises(KeyboardInterrupt):
+        baselines.train_sb3("sac", "Hopper-v5", 0, 400, tmp_path, should_stop=should_stop, **kw)
+    folder, step = baselines.latest_checkpoint(tmp_path)
+    assert step == 250  # the step reached when asked; no periodic checkpoint came before it
+    assert [r["step"] for r in read_csv(tmp_path / "evaluations.csv")] == ["100", "200"]
+
+    records = baselines.train_sb3("sac", "Hopper-v5", 0, 400, tmp_path, resume_from=(folder, step), **kw)
+    assert [r["step"] for r in records] == [300, 400]
+    assert [r["step"] for r in read_csv(tmp_path / "evaluations.csv")] == ["100", "200", "300", "400"]
 
 
 def test_sb3_checkpoint_restores_model_buffer_and_step(tmp_path):

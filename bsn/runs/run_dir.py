@@ -165,6 +165,11 @@ class CsvLog:
         with open(self.path, "a", newline="") as f:
             csv.DictWriter(f, self.fields).writerow(row)  # an unknown name is an error, never a dropped column
 
+    def last_step(self) -> int | None:
+        """The step of the last row logged, None if there is none."""
+        rows = read_csv(self.path) if self.path.exists() else []
+        return int(float(rows[-1]["step"])) if rows else None
+
     def truncate_after(self, step: int) -> None:
         """Drop rows logged after `step` (they came after the checkpoint we resume from)."""
         if not self.path.exists():

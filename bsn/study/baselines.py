@@ -1,7 +1,8 @@
 """Stable-Baselines3 reference algorithms with rl-baselines3-zoo's MuJoCo hyperparameters,
 evaluated by bsn's own evaluation code (same protocol as bsn runs).
 
-Runs checkpoint every `checkpoint_every` steps (at an evaluation) into RUN/sb3_checkpoint/:
+Runs checkpoint every `checkpoint_every` steps (at an evaluation), and where they are stopped
+(Ctrl-C, or `should_stop`), into RUN/sb3_checkpoint/:
 SB3's own model zip, the replay buffer (off-policy algorithms; a reloaded SAC without it
 relearns from nothing) and the VecNormalize statistics (PPO). An interrupted run resumes
 from there. SB3 saves neither its RNG states nor the env's, so a resumed run continues
@@ -136,11 +137,14 @@ def train_sb3(
     on_eval: Callable[[dict], None] | None = None,
     checkpoint_every: int = CHECKPOINT_EVERY,
     resume_from: tuple[Path, int] | None = None,
+    should_stop: Callable[[], bool] | None = None,
 ) -> list[dict]:
     """Train one SB3 baseline; evaluate it every `eval_every` steps with bsn.training.evaluation.evaluate.
 
     `resume_from` (the `latest_checkpoint` of the run) continues from that checkpoint, dropping the
     evaluations logged after it (the caller drops them from its store); None starts afresh.
+    A KeyboardInterrupt, or `should_stop()` (asked every step) returning True, saves a checkpoint at
+    the step reached and raises KeyboardInterrupt.
     """
     import gymnasium as gym
     from stable_baselines3.common.callbacks import BaseCallback
@@ -172,9 +176,14 @@ def train_sb3(
         if on_eval is not None:
             on_eval(record)
 
+    stop_asked = False
+
     class EvalEvery(BaseCallback):
         def _on_step(self) -> bool:
-            nonlocal last_saved
+            nonlocal last_saved, stop_asked
+            if should_stop is not None and should_stop():
+                stop_asked = True
+                return False
             if self.num_timesteps % eval_every == 0 or self.num_timesteps == steps:
                 run_eval(self.num_timesteps)
                 if self.num_timesteps - last_saved >= checkpoint_every and self.num_timesteps < steps:
@@ -183,8 +192,20 @@ def train_sb3(
             return self.num_timesteps < steps  # PPO would otherwise finish its rollout past the budget
 
     start = time.perf_counter()
-    # learn() counts on from a loaded model's num_timesteps when not told to reset it.
-    model.learn(total_timesteps=steps - model.num_timesteps, callback=EvalEvery(), reset_num_timesteps=found is None)
+    if found is not None and 0 < found[1] < steps and found[1] % eval_every == 0 and log.last_step() != found[1]:
+        run_eval(found[1])  # stopped during this evaluation: the model checkpointed is the one it was for
+    try:
+        # learn() counts on from a loaded model's num_timesteps when not told to reset it.
+        model.learn(total_timesteps=steps - model.num_timesteps, callback=EvalEvery(), reset_num_timesteps=found is None)
+        if stop_asked:
+            raise KeyboardInterrupt
+    except KeyboardInterrupt:
+        # A Ctrl-C may land mid-update: the checkpoint is then of a model a part of one update
+        # along, which a resumed run (not bit for bit anyway, see above) trains on from.
+        if model.num_timesteps > last_saved:
+            save_checkpoint(model, norm, run_dir, model.num_timesteps)
+        eval_env.close()
+        raise
     if not records or records[-1]["step"] != model.num_timesteps:
         run_eval(model.num_timesteps)
     eval_env.close()

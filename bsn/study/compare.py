@@ -267,6 +267,7 @@ def _run_job(job: dict) -> dict:
                 on_eval=record,
                 checkpoint_every=job["sb3_checkpoint_every"],
                 resume_from=found,
+                should_stop=_stop_asked,
             )
             status = "finished"
     except KeyboardInterrupt:
