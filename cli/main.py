@@ -54,14 +54,23 @@ def _user_errors(*known: type[Exception]):
 def _stop_on_sigterm():
     """SIGTERM (from `timeout`, `kill`, a batch scheduler ending a job) stops training as Ctrl-C
     does: the run saves a checkpoint and can be resumed, instead of losing what it did since the
-    last one. The previous handler comes back afterwards (the CLI also runs inside tests)."""
+    last one. Only the first SIGTERM does: `timeout` sends one to the command and another to its
+    process group, and a second KeyboardInterrupt would cut that checkpoint short (SIGKILL still
+    ends it at once). The previous handler comes back afterwards (the CLI also runs inside tests)."""
     import signal
     import threading
 
     if threading.current_thread() is not threading.main_thread():  # only the main thread may set one
         yield
         return
-    previous = signal.signal(signal.SIGTERM, signal.default_int_handler)
+    received = []
+
+    def first_only(signum, frame) -> None:
+        if not received:
+            received.append(signum)
+            raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, first_only)
     try:
         yield
     finally:
