@@ -227,21 +227,37 @@ def test_ray_local_instance(write_spec, tmp_path):
     assert sorted(o["status"] for o in outcomes) == ["finished", "finished"]
 
 
-def test_interrupted_sb3_run_resumes_from_its_checkpoint(tmp_path, monkeypatch):
+@pytest.mark.parametrize(
+    "stopped_in, at_step, evaluated_again",
+    [
+        ("the evaluation", 300, [300, 400]),  # redone: the model checkpointed at the stop is the one it was for
+        ("the results store's write", 300, [300, 400]),  # the CSV row comes after it, so neither has 300
+        ("the results store's write", 400, [400]),  # the last one: the resumed run only evaluates again
+    ],
+)
+def test_interrupted_sb3_run_resumes_from_its_checkpoint(tmp_path, monkeypatch, stopped_in, at_step, evaluated_again):
+    """A Ctrl-C during an evaluation or while it is recorded: the run saves a checkpoint at that step,
+    and the resumed run fills the evaluation grid once, in the CSV and in the results store alike."""
     import bsn.study.baselines as baselines
 
     # A small replay buffer keeps the checkpoint small; everything else is the zoo's SAC.
     monkeypatch.setitem(baselines.ZOO, "sac", {**baselines.ZOO["sac"], "buffer_size": 2_000, "learning_starts": 100})
-    evaluated, interrupt_at = [], [3]
-    real_evaluate = baselines.evaluate
+    evaluated, stop = [], [True]
+    real_evaluate, real_add_eval = baselines.evaluate, ResultsDB.add_eval
 
     def evaluate(*args, **kw):
-        evaluated.append(len(evaluated))
-        if len(evaluated) == interrupt_at[0]:  # the 3rd: a Ctrl-C during the evaluation at step 300
+        if stop[0] and stopped_in == "the evaluation" and len(evaluated) == at_step // 100 - 1:
             raise KeyboardInterrupt
+        evaluated.append(len(evaluated))
         return real_evaluate(*args, **kw)
 
+    def add_eval(self, run_id, step, returns):
+        if stop[0] and stopped_in != "the evaluation" and step == at_step:
+            raise KeyboardInterrupt
+        return real_add_eval(self, run_id, step, returns)
+
     monkeypatch.setattr(baselines, "evaluate", evaluate)
+    monkeypatch.setattr(ResultsDB, "add_eval", add_eval)
     kw = dict(eval_every=100, eval_episodes=1, workspace=tmp_path / "ws", sb3_checkpoint_every=200, log=lambda *_: None)
     with pytest.raises(KeyboardInterrupt):
         compare("Hopper-v5", parse_algos("sb3-sac"), [0], 400, **kw)
@@ -250,17 +266,46 @@ def test_interrupted_sb3_run_resumes_from_its_checkpoint(tmp_path, monkeypatch):
     assert run["status"] == "interrupted"
     run_dir = tmp_path / "ws" / "runs" / "Hopper-v5" / "sb3-sac" / "seed0-400"
     ckpt, step = baselines.latest_checkpoint(run_dir)
-    assert step == 300 and (ckpt / "replay_buffer.pkl").exists()  # saved at the stop, not the 200 before
-    assert [e["step"] for e in db.evals(run["id"])] == [100, 200]
+    assert step == at_step and (ckpt / "replay_buffer.pkl").exists()  # saved at the stop, not at 200 before
+    before = list(range(100, at_step, 100))
+    assert [e["step"] for e in db.evals(run["id"])] == before
+    assert [int(r["step"]) for r in read_csv(run_dir / "evaluations.csv")] == before
 
     evaluated.clear()
-    interrupt_at[0] = None
+    stop[0] = False
     outcome = compare("Hopper-v5", parse_algos("sb3-sac"), [0], 400, **kw)
     assert outcome[0]["status"] == "finished"
-    assert len(evaluated) == 2  # 300, the evaluation the stop cut short, then 400: training went on from 300
+    assert len(evaluated) == len(evaluated_again)  # training went on from the stop, not from 200
     assert [e["step"] for e in db.evals(run["id"])] == [100, 200, 300, 400]
     assert [r["step"] for r in read_csv(run_dir / "evaluations.csv")] == ["100", "200", "300", "400"]
-    assert baselines.latest_checkpoint(run_dir) is None  # finished runs drop their checkpoint
+    ckpt, step = baselines.latest_checkpoint(run_dir)  # a finished run keeps its final model, not its buffer
+    assert step == 400 and (ckpt / "model.zip").exists() and not (ckpt / "replay_buffer.pkl").exists()
+
+
+def test_sb3_run_killed_resumes_from_its_periodic_checkpoint_without_evaluating_twice(tmp_path, monkeypatch):
+    """SIGKILL leaves only the checkpoint at 200, whose evaluation the CSV already has."""
+    import bsn.study.baselines as baselines
+
+    monkeypatch.setitem(baselines.ZOO, "sac", {**baselines.ZOO["sac"], "buffer_size": 2_000, "learning_starts": 100})
+    real_save = baselines.save_checkpoint
+    monkeypatch.setattr(  # killed: the stop's own checkpoint is never written
+        baselines,
+        "save_checkpoint",
+        lambda m, n, d, step, **kw: real_save(m, n, d, step, **kw) if step == 200 else None,
+    )
+    kw = dict(eval_every=100, eval_episodes=1, eval_seed=7, checkpoint_every=200)
+    log = tmp_path / "evaluations.csv"
+    with pytest.raises(KeyboardInterrupt):  # stopped once 300 is evaluated
+        baselines.train_sb3(
+            "sac", "Hopper-v5", 0, 400, tmp_path, should_stop=lambda: log.exists() and len(read_csv(log)) == 3, **kw
+        )
+    assert [r["step"] for r in read_csv(tmp_path / "evaluations.csv")] == ["100", "200", "300"]
+    found = baselines.latest_checkpoint(tmp_path)
+    assert found[1] == 200
+    monkeypatch.setattr(baselines, "save_checkpoint", real_save)
+    records = baselines.train_sb3("sac", "Hopper-v5", 0, 400, tmp_path, resume_from=found, **kw)
+    assert [r["step"] for r in records] == [300, 400]
+    assert [r["step"] for r in read_csv(tmp_path / "evaluations.csv")] == ["100", "200", "300", "400"]
 
 
 def test_sb3_run_asked_to_stop_saves_where_it_is_and_resumes_on_the_evaluation_grid(tmp_path, monkeypatch):

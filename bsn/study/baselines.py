@@ -1,8 +1,8 @@
 """Stable-Baselines3 reference algorithms with rl-baselines3-zoo's MuJoCo hyperparameters,
 evaluated by bsn's own evaluation code (same protocol as bsn runs).
 
-Runs checkpoint every `checkpoint_every` steps (at an evaluation), and where they are stopped
-(Ctrl-C, or `should_stop`), into RUN/sb3_checkpoint/:
+Runs checkpoint every `checkpoint_every` steps (at an evaluation), where they are stopped
+(Ctrl-C, or `should_stop`) and at the end (without the replay buffer) into RUN/sb3_checkpoint/:
 SB3's own model zip, the replay buffer (off-policy algorithms; a reloaded SAC without it
 relearns from nothing) and the VecNormalize statistics (PPO). An interrupted run resumes
 from there. SB3 saves neither its RNG states nor the env's, so a resumed run continues
@@ -98,19 +98,21 @@ def make_model(algo: str, env_id: str, seed: int, hyperparams: dict | None = Non
     return model, norm
 
 
-def save_checkpoint(model, norm, run_dir: Path, step: int) -> None:
-    """Write RUN/sb3_checkpoint/ whole or not at all: fill a temporary folder, then swap it in."""
+def save_checkpoint(model, norm, run_dir: Path, step: int, with_buffer: bool = True) -> None:
+    """Write RUN/sb3_checkpoint/ whole or not at all: fill a temporary folder, then swap it in.
+    Whenever this is cut short, one complete checkpoint is left (the new one, or the one before it,
+    possibly as .old). `with_buffer=False` leaves the replay buffer out (a finished run's)."""
     final, tmp, old = (run_dir / name for name in (CHECKPOINT, f"{CHECKPOINT}.tmp", f"{CHECKPOINT}.old"))
     shutil.rmtree(tmp, ignore_errors=True)
     tmp.mkdir(parents=True)
     model.save(tmp / "model.zip")
-    if getattr(model, "replay_buffer", None) is not None:
+    if with_buffer and getattr(model, "replay_buffer", None) is not None:
         model.save_replay_buffer(tmp / "replay_buffer.pkl")
     if norm is not None:
         norm.save(str(tmp / "vecnormalize.pkl"))
     (tmp / "step.txt").write_text(f"{step}\n")  # written last: marks the folder complete
-    shutil.rmtree(old, ignore_errors=True)
-    if final.exists():
+    if final.exists():  # else .old is the newest complete one (an earlier swap was cut short): keep it
+        shutil.rmtree(old, ignore_errors=True)
         os.replace(final, old)
     os.replace(tmp, final)
     shutil.rmtree(old, ignore_errors=True)
@@ -172,9 +174,9 @@ def train_sb3(
         returns = evaluate(policy, eval_env, eval_episodes, eval_seed)
         record = evaluation_record(step, returns)
         records.append(record)
-        log.write(evaluation_row(record))
-        if on_eval is not None:
+        if on_eval is not None:  # first: a row in the CSV, which a resume goes by, means the caller has it too
             on_eval(record)
+        log.write(evaluation_row(record))
 
     stop_asked = False
 
@@ -196,9 +198,17 @@ def train_sb3(
         run_eval(found[1])  # stopped during this evaluation: the model checkpointed is the one it was for
     try:
         # learn() counts on from a loaded model's num_timesteps when not told to reset it.
-        model.learn(total_timesteps=steps - model.num_timesteps, callback=EvalEvery(), reset_num_timesteps=found is None)
+        model.learn(
+            total_timesteps=steps - model.num_timesteps, callback=EvalEvery(), reset_num_timesteps=found is None
+        )
         if stop_asked:
             raise KeyboardInterrupt
+        if log.last_step() != model.num_timesteps:
+            run_eval(model.num_timesteps)
+        # A finished run keeps its final model but not the replay buffer (~100 MB): stopped from
+        # here on, it resumes as finished instead of training again from the last checkpoint.
+        save_checkpoint(model, norm, run_dir, model.num_timesteps, with_buffer=False)
+        last_saved = model.num_timesteps
     except KeyboardInterrupt:
         # A Ctrl-C may land mid-update: the checkpoint is then of a model a part of one update
         # along, which a resumed run (not bit for bit anyway, see above) trains on from.
@@ -206,10 +216,6 @@ def train_sb3(
             save_checkpoint(model, norm, run_dir, model.num_timesteps)
         eval_env.close()
         raise
-    if not records or records[-1]["step"] != model.num_timesteps:
-        run_eval(model.num_timesteps)
     eval_env.close()
-    for name in (CHECKPOINT, f"{CHECKPOINT}.old"):  # finished runs are never resumed; ~100 MB each
-        shutil.rmtree(run_dir / name, ignore_errors=True)
     (run_dir / "wall_s.txt").write_text(f"{time.perf_counter() - start:.1f}\n")
     return records
