@@ -435,6 +435,64 @@ def test_sigterm_stops_a_parallel_sweep_with_checkpoints_and_starts_nothing_new(
     assert not (ws / "runs" / "Hopper-v5" / "bsac" / "seed2-50000").exists()
 
 
+def test_ctrl_c_while_the_workers_start_stops_the_sweep_without_tracebacks(write_spec, tmp_path):
+    """A Ctrl-C in the seconds the workers spend importing torch: no traceback from each, no run
+    begun after it, exit 130."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    spec = write_spec(TINY)
+    ws = tmp_path / "ws"
+    command = [sys.executable, "-m", "bsn_cli.main", "compare", "--env", "Hopper-v5", "--seeds", "3"]
+    command += ["--steps", "50000", "--workers", "2", "--algos", f"bsac:{spec}", "--workspace", str(ws)]
+    command += ["--eval-episodes", "1", "--progress-every", "0"]
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    proc = subprocess.Popen(
+        command,
+        cwd=tmp_path,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,  # its own process group, as a terminal's Ctrl-C reaches a command
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),  # a shell's background job ignores it
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while len(_workers_of(proc.pid)) < 2:
+            assert proc.poll() is None, f"exited {proc.returncode} before starting its workers"
+            assert time.monotonic() < deadline, "no workers in time"
+            time.sleep(0.05)
+        os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
+        stderr = proc.communicate(timeout=120)[1]
+    finally:
+        _kill_group(proc)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and "rerun the same command to resume" in stderr, stderr
+    assert not (ws / "runs").exists() or not any((ws / "runs").rglob("evaluations.csv"))
+
+
+def _workers_of(pid: int) -> list[int]:
+    """The pids of a process's multiprocessing workers (not its resource tracker)."""
+    from pathlib import Path
+
+    try:
+        children = Path(f"/proc/{pid}/task/{pid}/children").read_text().split()
+    except OSError:
+        return []
+    workers = []
+    for child in children:
+        try:
+            if b"spawn_main" in Path(f"/proc/{child}/cmdline").read_bytes():
+                workers.append(int(child))
+        except OSError:
+            pass
+    return workers
+
+
 def _stop_after(proc, evaluations_of, deadline_s=300):
     """SIGTERM once every run directory given has two evaluations; the command's stderr."""
     import signal

@@ -17,6 +17,7 @@ import os
 import threading
 import time
 from collections.abc import Callable
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -141,6 +142,9 @@ def plan(
 # are ignored, so they cannot cut that checkpoint short; a job handed over after it never starts.
 _stopping = False
 _running = False
+# Set by the sweep when it stops: a worker still starting up ignores Ctrl-C (see _run_in_pool), so
+# the signal the sweep sends it may be lost; this tells it too.
+_stop_event = None
 
 
 def _on_stop_signal(signum, frame) -> None:
@@ -153,12 +157,14 @@ def _on_stop_signal(signum, frame) -> None:
 
 
 def _stop_asked() -> bool:
-    return _stopping
+    return _stopping or (_stop_event is not None and _stop_event.is_set())
 
 
-def _worker_init() -> None:
+def _worker_init(stop_event=None) -> None:
     import signal
 
+    global _stop_event
+    _stop_event = stop_event
     signal.signal(signal.SIGINT, _on_stop_signal)
     signal.signal(signal.SIGTERM, _on_stop_signal)
 
@@ -167,7 +173,7 @@ def run_job(job: dict) -> dict:
     """Run (or skip, or resume) one job; safe in a worker process or a Ray task."""
     global _running
     key = run_key(job["env"], job["label"], job["seed"], job["steps"])
-    if _stopping:
+    if _stop_asked():
         return {"key": key, "status": "not started"}
     _running = True
     try:
@@ -439,6 +445,23 @@ def _run_jobs(jobs: list[dict], workers: int, use_ray: bool, ray_address: str | 
     return outcomes
 
 
+@contextmanager
+def _ctrl_c_ignored_by_new_processes():
+    """Processes started in here begin with SIGINT ignored (they inherit it) until _worker_init
+    catches it: a Ctrl-C while they import torch would print a traceback from each. This process
+    ignores it meanwhile too (a few milliseconds); SIGTERM is left alone, so none is ever lost."""
+    import signal
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
 def _run_in_pool(jobs: list[dict], workers: int, outcomes: list[dict], log) -> None:
     """The jobs on `workers` processes. On a Ctrl-C or SIGTERM (KeyboardInterrupt here) the jobs not
     begun are cancelled, the runs under way are interrupted, save their checkpoints and are marked
@@ -447,9 +470,12 @@ def _run_in_pool(jobs: list[dict], workers: int, outcomes: list[dict], log) -> N
     import signal
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
-    pool = ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"), initializer=_worker_init)
+    context = multiprocessing.get_context("spawn")
+    stop_event = context.Event()
+    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init, initargs=(stop_event,))
     try:
-        futures = [pool.submit(run_job, job) for job in jobs]
+        with _ctrl_c_ignored_by_new_processes():  # the pool starts its workers as jobs are submitted
+            futures = [pool.submit(run_job, job) for job in jobs]
         for future in as_completed(futures):
             outcomes.append(future.result())
             log(f"[{len(outcomes)}/{len(jobs)}] {outcomes[-1]['key']}: {outcomes[-1]['status']}")
@@ -457,6 +483,7 @@ def _run_in_pool(jobs: list[dict], workers: int, outcomes: list[dict], log) -> N
                 raise KeyboardInterrupt
     except KeyboardInterrupt:
         log("stopping: the runs under way save a checkpoint (rerun the same command to resume them)")
+        stop_event.set()
         for child in multiprocessing.active_children():  # a SIGTERM reached only this process
             os.kill(child.pid, signal.SIGINT)
         # Wait for the workers to save and record their runs before going on up (and releasing the
