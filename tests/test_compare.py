@@ -395,28 +395,13 @@ def test_sigterm_stops_a_parallel_sweep_with_checkpoints_and_starts_nothing_new(
     """`timeout`, `kill` or a batch scheduler sends SIGTERM to `bsn compare` alone: the runs under
     way in its workers save a checkpoint and are marked interrupted, the jobs not begun never start,
     and the command exits 130; rerunning it resumes them."""
-    import os
-    import subprocess
-    import sys
 
     from bsn.runs.checkpoint import step_of
 
     # no periodic checkpoint before the end: the one found afterwards is the stop's
     spec = write_spec(TINY.replace("checkpoint_every: 100", "checkpoint_every: 40000"))
     ws = tmp_path / "ws"
-    command = [sys.executable, "-m", "bsn_cli.main", "compare", "--env", "Hopper-v5", "--seeds", "3"]
-    command += ["--steps", "50000", "--workers", "2", "--algos", f"bsac:{spec}", "--workspace", str(ws)]
-    command += ["--eval-every", "500", "--eval-episodes", "1", "--progress-every", "0"]
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
-    proc = subprocess.Popen(
-        command,
-        cwd=tmp_path,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,
-    )
+    proc = _start_sweep(spec, ws, "--eval-every", "500")
     try:
         stderr = _stop_after(
             proc, evaluations_of=[ws / "runs" / "Hopper-v5" / "bsac" / f"seed{s}-50000" for s in (0, 1)]
@@ -440,26 +425,11 @@ def test_ctrl_c_while_the_workers_start_stops_the_sweep_without_tracebacks(write
     begun after it, exit 130."""
     import os
     import signal
-    import subprocess
-    import sys
     import time
 
     spec = write_spec(TINY)
     ws = tmp_path / "ws"
-    command = [sys.executable, "-m", "bsn_cli.main", "compare", "--env", "Hopper-v5", "--seeds", "3"]
-    command += ["--steps", "50000", "--workers", "2", "--algos", f"bsac:{spec}", "--workspace", str(ws)]
-    command += ["--eval-episodes", "1", "--progress-every", "0"]
-    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
-    proc = subprocess.Popen(
-        command,
-        cwd=tmp_path,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-        start_new_session=True,  # its own process group, as a terminal's Ctrl-C reaches a command
-        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),  # a shell's background job ignores it
-    )
+    proc = _start_sweep(spec, ws)
     try:
         deadline = time.monotonic() + 120
         while len(_workers_of(proc.pid)) < 2:
@@ -473,6 +443,30 @@ def test_ctrl_c_while_the_workers_start_stops_the_sweep_without_tracebacks(write
     assert proc.returncode == 130, stderr
     assert "Traceback" not in stderr and "rerun the same command to resume" in stderr, stderr
     assert not (ws / "runs").exists() or not any((ws / "runs").rglob("evaluations.csv"))
+
+
+def _start_sweep(spec, ws, *options: str):
+    """`bsn compare` of three 50k-step seeds of `spec` on 2 workers, in a process group of its own
+    (as a terminal's Ctrl-C reaches a command), with Ctrl-C not ignored (a shell's background jobs
+    ignore it, and what is ignored is inherited)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+
+    command = [sys.executable, "-m", "bsn_cli.main", "compare", "--env", "Hopper-v5", "--seeds", "3"]
+    command += ["--steps", "50000", "--workers", "2", "--algos", f"bsac:{spec}", "--workspace", str(ws)]
+    command += ["--eval-episodes", "1", "--progress-every", "0", *options]
+    return subprocess.Popen(
+        command,
+        cwd=ws.parent,
+        env=dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path)),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
 
 
 def _workers_of(pid: int) -> list[int]:
