@@ -214,8 +214,8 @@ def train_sb3(
         # along, which a resumed run (not bit for bit anyway, see above) trains on from.
         if model.num_timesteps > last_saved:
             save_checkpoint(model, norm, run_dir, model.num_timesteps)
-        eval_env.close()
         raise
-    eval_env.close()
+    finally:
+        eval_env.close()
     (run_dir / "wall_s.txt").write_text(f"{time.perf_counter() - start:.1f}\n")
     return records
