@@ -340,6 +340,13 @@ def compare(
     eval_episodes: Annotated[int, typer.Option(help="Deterministic episodes per evaluation.")] = 10,
     workspace: Annotated[Path, typer.Option(help="Holds results.db and the run directories.")] = Path("workspace"),
     workers: Annotated[int, typer.Option(help="Parallel local processes (torch threads are split among them).")] = 1,
+    threads: Annotated[
+        int | None,
+        typer.Option(
+            min=1,
+            help="torch threads per run (default: the cores other processes leave free, split among the workers).",
+        ),
+    ] = None,
     ray: Annotated[bool, typer.Option("--ray", help="Run the jobs as Ray tasks.")] = False,
     ray_address: Annotated[
         str | None, typer.Option(help="Ray cluster address (default: start a local instance).")
@@ -373,6 +380,7 @@ def compare(
                 eval_episodes=eval_episodes,
                 workspace=workspace,
                 workers=workers,
+                threads=threads,
                 use_ray=ray or ray_address is not None,
                 ray_address=ray_address,
                 progress_every=progress_every,

@@ -112,6 +112,29 @@ def test_a_study_continued_elsewhere_skips_the_runs_committed_and_reruns_a_chang
     assert refused["status"] == "failed" and "changed since this run finished" in refused["message"]
 
 
+def test_runs_get_the_cores_other_processes_leave_free_unless_told(write_spec, tmp_path, monkeypatch):
+    import bsn.study.compare as compare_module
+    from bsn.training import runtime
+
+    threads_seen = []
+
+    def record(job):
+        threads_seen.append(job["threads"])
+        return {"key": job["label"], "status": "finished"}
+
+    monkeypatch.setattr(compare_module, "run_job", record)
+    monkeypatch.setattr(runtime, "usable_cores", lambda: 4)
+    monkeypatch.setattr(runtime, "busy_cores", lambda: 2.1)  # another study holds two of the four cores
+    spec = write_spec(TINY)
+    lines = []
+    run = dict(eval_every=100, eval_episodes=1, workspace=tmp_path / "ws", log=lines.append)
+    compare("Hopper-v5", parse_algos(f"bsac:{spec}"), [0, 1], 200, **run)
+    assert threads_seen == [2, 2]
+    assert "1 at a time; 4 cores, ~2 kept busy by other processes: 2 torch threads per run" in lines
+    compare("Hopper-v5", parse_algos(f"bsac:{spec}"), [0], 200, threads=3, **run)
+    assert threads_seen[-1] == 3 and "1 at a time; 3 torch threads per run (--threads)" in lines
+
+
 def test_what_makes_two_runs_the_same_run(write_spec, tmp_path):
     from bsn.study.compare import plan
 

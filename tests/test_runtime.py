@@ -108,3 +108,38 @@ def test_a_metric_without_a_column_is_an_error(tmp_path):
     log.write({"step": 1, "losses/critic": 0.5})
     with pytest.raises(ValueError, match="losses/typo"):
         log.write({"step": 2, "losses/typo": 0.1})
+
+
+@pytest.mark.parametrize(
+    ("workers", "cores", "busy", "expected"),
+    [
+        (1, 2, 0.0, 2),  # an idle machine: every core
+        (2, 2, 0.0, 1),  # split among the workers
+        (1, 2, 1.0, 1),  # another run holds one of the two cores (the 13x oversubscription case)
+        (1, 2, 0.4, 2),  # background noise is not a busy core
+        (2, 16, 3.2, 6),
+        (3, 2, 2.0, 1),  # never fewer than one thread, even on a full machine
+        (1, 8, 7.6, 1),
+    ],
+)
+def test_threads_per_worker_leave_the_cores_other_processes_keep_busy(workers, cores, busy, expected):
+    threads, why = runtime.threads_per_worker(workers, cores=cores, busy=busy)
+    assert threads == expected
+    assert f"{cores} cores" in why and f"{expected} torch thread" in why
+    assert ("kept busy by other processes" in why) == (round(busy) > 0)
+
+
+def test_busy_cores_is_the_busy_share_of_the_cpu_time_between_two_samples(monkeypatch):
+    samples = iter([(1_000, 10_000), (1_300, 10_400)])  # (busy, total) jiffies: 300 of 400 busy
+    monkeypatch.setattr(runtime, "_cpu_times", lambda: next(samples))
+    monkeypatch.setattr(runtime.os, "cpu_count", lambda: 4)
+    assert runtime.busy_cores(sample_s=0) == pytest.approx(3.0)  # 75% of 4 cores
+
+
+def test_busy_cores_reads_this_machine():
+    times = runtime._cpu_times()
+    if times is not None:  # Linux: /proc/stat
+        busy, total = times
+        assert 0 <= busy <= total and total > 0
+    assert 0.0 <= runtime.busy_cores(sample_s=0.2) <= (runtime.os.cpu_count() or 1) + 1e-9
+    assert 1 <= runtime.usable_cores() <= (runtime.os.cpu_count() or 1)

@@ -328,6 +328,7 @@ def compare(
     eval_episodes: int = 10,
     workspace: Path = Path("workspace"),
     workers: int = 1,
+    threads: int | None = None,
     ray_address: str | None = None,
     use_ray: bool = False,
     sb3_checkpoint_every: int = CHECKPOINT_EVERY,
@@ -339,7 +340,9 @@ def compare(
 ) -> list[dict]:
     """Run every (algorithm, seed) job; returns their outcomes. Every `progress_every` seconds
     (0: never) a line says how far the runs under way have got. Jobs finished with the same spec in
-    the exported CSVs under `committed` are not run (status "committed")."""
+    the exported CSVs under `committed` are not run (status "committed"). `threads` is each run's
+    torch thread count; by default the cores not kept busy by other processes, shared among the
+    workers (a study beside another one must not oversubscribe the cores)."""
     workspace = Path(workspace)
     if any(algo.sb3 for algo in algos):  # say it once, not once per failed job
         from bsn.extras import require
@@ -347,8 +350,12 @@ def compare(
         require("stable_baselines3", purpose="the sb3-* baselines")
     ResultsDB(workspace / "results.db")  # create it before workers race to
     with _lock(workspace):  # held until this returns or the process ends
-        cores = os.cpu_count() or 1
-        threads = max(1, cores // max(1, workers))
+        if threads is None:
+            from bsn.training.runtime import threads_per_worker
+
+            threads, why = threads_per_worker(workers)
+        else:
+            why = f"{threads} torch thread{'s' if threads > 1 else ''} per run (--threads)"
         jobs = plan(
             env,
             algos,
@@ -363,6 +370,8 @@ def compare(
             device,
         )
         log(f"{len(jobs)} runs ({len(algos)} algorithms x {len(seeds)} seeds, {steps} steps each) -> {workspace}")
+        if not use_ray:
+            log(f"{min(max(1, workers), len(jobs))} at a time; {why}")
         done, jobs = _split_committed(jobs, committed, log)
         stop = threading.Event()
         if progress_every > 0:

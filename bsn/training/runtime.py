@@ -70,6 +70,56 @@ def cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
+def usable_cores() -> int:
+    """The cores this process may run on (its affinity mask, e.g. under taskset or a container's
+    cpuset), not every core the machine has."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except (AttributeError, OSError):  # pragma: no cover - macOS, Windows
+        return os.cpu_count() or 1
+
+
+def _cpu_times() -> tuple[int, int] | None:
+    """(busy, total) jiffies summed over every core since boot, from /proc/stat; None elsewhere."""
+    try:
+        with open("/proc/stat") as f:
+            fields = [int(v) for v in f.readline().split()[1:]]
+    except (OSError, ValueError):
+        return None
+    idle = fields[3] + (fields[4] if len(fields) > 4 else 0)  # idle + iowait
+    return sum(fields[:8]) - idle, sum(fields[:8])  # guest time is already in user time
+
+
+def busy_cores(sample_s: float = 0.5) -> float:
+    """How many of the machine's cores other processes keep busy now: /proc/stat sampled over
+    `sample_s` seconds on Linux, the 1-minute load average elsewhere (0 where neither exists)."""
+    import time
+
+    first = _cpu_times()
+    if first is None:
+        try:
+            return float(os.getloadavg()[0])
+        except (AttributeError, OSError):  # pragma: no cover - Windows
+            return 0.0
+    time.sleep(sample_s)
+    second = _cpu_times()
+    busy, total = second[0] - first[0], second[1] - first[1]
+    return (os.cpu_count() or 1) * busy / total if total > 0 else 0.0
+
+
+def threads_per_worker(workers: int, cores: int | None = None, busy: float | None = None) -> tuple[int, str]:
+    """torch threads for each of `workers` processes, and why: the cores this process may use, less
+    those other processes keep busy, shared out. More threads than free cores is the expensive
+    mistake (SB3's SAC on Walker2d ran 13x slower with 3 threads on 2 cores); fewer only forgoes
+    a little parallelism inside a small update."""
+    cores = usable_cores() if cores is None else cores
+    busy = busy_cores() if busy is None else busy
+    free = max(1, cores - round(busy))
+    threads = max(1, free // max(1, workers))
+    taken = f", ~{round(busy)} kept busy by other processes" if round(busy) > 0 else ""
+    return threads, f"{cores} cores{taken}: {threads} torch thread{'s' if threads > 1 else ''} per run"
+
+
 def cpu_capability() -> str:
     """torch's CPU kernel level: DEFAULT, AVX2, AVX512 (ZVECTOR, ...)."""
     return torch.backends.cpu.get_cpu_capability()
