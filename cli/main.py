@@ -202,7 +202,12 @@ def train(
     ] = None,
     seed: Annotated[int, typer.Option(help="Seed for networks, env, replay sampling and evaluation.")] = 0,
     run_dir: Annotated[Path | None, typer.Option(help="Run directory (default: runs/NAME/seedS-TIME).")] = None,
-    threads: Annotated[int | None, typer.Option(help="torch threads (default: torch's choice).")] = None,
+    threads: Annotated[
+        int | None,
+        typer.Option(
+            min=1, help="torch threads (default: the cores other processes leave free; a resumed run keeps its own)."
+        ),
+    ] = None,
     eval_every: Annotated[int | None, typer.Option(help="Environment steps between evaluations.")] = None,
     eval_episodes: Annotated[int | None, typer.Option(help="Deterministic episodes per evaluation.")] = None,
     checkpoint_every: Annotated[int | None, typer.Option(help="Environment steps between checkpoints.")] = None,

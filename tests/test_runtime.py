@@ -143,3 +143,18 @@ def test_busy_cores_reads_this_machine():
         assert 0 <= busy <= total and total > 0
     assert 0.0 <= runtime.busy_cores(sample_s=0.2) <= (runtime.os.cpu_count() or 1) + 1e-9
     assert 1 <= runtime.usable_cores() <= (runtime.os.cpu_count() or 1)
+
+
+def test_a_run_beside_a_busy_core_takes_only_the_free_ones(write_spec, tmp_path, monkeypatch):
+    monkeypatch.setattr(runtime, "usable_cores", lambda: 2)
+    monkeypatch.setattr(runtime, "busy_cores", lambda: 1.0)  # another training holds one of the two cores
+    spec = write_spec(TINY_HOPPER + "train: {random_steps: 50, learning_starts: 50, batch_size: 16, eval_every: 100}\n")
+    messages, before = [], torch.get_num_threads()
+    try:
+        result = train(spec, steps=60, run_dir=tmp_path / "run", progress=False, log=messages.append)
+        assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(before)
+    config = json.loads((result.run_dir / "config.json").read_text())
+    assert config["threads"] == 1 and config["runtime"]["threads"] == 1
+    assert "threads: 2 cores, ~1 kept busy by other processes: 1 torch thread per run (threads= to choose)" in messages

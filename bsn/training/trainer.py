@@ -350,6 +350,10 @@ def train(
         raise TrainingError(
             f"{run_dir} already holds a run; continue it with --resume {run_dir} or pick another --run-dir"
         )
+    if threads is None:  # the cores other processes leave free: more threads than cores is the costly mistake
+        threads, why = runtimes.threads_per_worker(1)
+        if threads < runtimes.usable_cores():
+            log(f"threads: {why} (threads= to choose)")
     runtime = _resolve_runtime(spec.train, spec.train.total_steps, 0, threads, log)
     trainer = Trainer(spec, run_dir, seed, spec.train.total_steps, threads, progress, spec_text, runtime)
     trainer.on_eval, trainer.should_stop = on_eval, should_stop
@@ -359,7 +363,7 @@ def train(
             "spec_dir": str(spec.base_dir),
             "seed": seed,
             "total_steps": spec.train.total_steps,
-            "threads": threads or torch.get_num_threads(),
+            "threads": threads,
             "obs_dim": trainer.agent.actor.obs_dim,
             "runtime": runtime.as_dict(),  # what actually ran: device, compile, precision, CPU, threads
             "runtime_history": [{"from_step": 0, **runtime.as_dict()}],
