@@ -230,6 +230,8 @@ def train(
         if resume is not None:
             if spec is not None or set_:
                 raise _fail("--resume continues a run with its recorded spec; do not pass a spec or --set")
+            if threads is not None:
+                raise _fail("--resume continues a run with its recorded torch threads; do not pass --threads")
             result = resume_run(resume, steps=steps, device=device, progress=progress, log=out.print)
         elif spec is None:
             raise _fail("give a spec file, or --resume RUN_DIR")
@@ -349,7 +351,8 @@ def compare(
         int | None,
         typer.Option(
             min=1,
-            help="torch threads per run (default: the cores other processes leave free, split among the workers).",
+            help="torch threads per run (default: the cores other processes leave free, split among the workers; "
+            "with --ray also each task's CPUs).",
         ),
     ] = None,
     ray: Annotated[bool, typer.Option("--ray", help="Run the jobs as Ray tasks.")] = False,

@@ -85,6 +85,9 @@ def test_train_smoke_and_resume_through_the_cli(tmp_path):
     assert "finished at step 300" in result.stdout and (tmp_path / "r" / "curve.png").is_file()
     again = runner.invoke(app, args)
     assert again.exit_code == 1 and "already holds a run" in again.stderr
+    assert json.loads((tmp_path / "r" / "config.json").read_text())["threads"] == 1
+    other = runner.invoke(app, ["train", "--resume", str(tmp_path / "r"), "--threads", "2", "--no-progress"])
+    assert other.exit_code == 1 and "recorded torch threads; do not pass --threads" in other.stderr
     more = runner.invoke(app, ["train", "--resume", str(tmp_path / "r"), "--steps", "350", "--no-progress"])
     assert more.exit_code == 0 and "resuming hopper_3p at step 300" in more.stdout
 

@@ -116,23 +116,61 @@ def test_runs_get_the_cores_other_processes_leave_free_unless_told(write_spec, t
     import bsn.study.compare as compare_module
     from bsn.training import runtime
 
-    threads_seen = []
+    planned = []
 
-    def record(job):
-        threads_seen.append(job["threads"])
-        return {"key": job["label"], "status": "finished"}
+    def record(jobs, workers, *args):
+        planned.append([job["threads"] for job in jobs])
+        return [{"key": job["label"], "status": "finished"} for job in jobs]
 
-    monkeypatch.setattr(compare_module, "run_job", record)
+    monkeypatch.setattr(compare_module, "_run_jobs", record)
     monkeypatch.setattr(runtime, "usable_cores", lambda: 4)
     monkeypatch.setattr(runtime, "busy_cores", lambda: 2.1)  # another study holds two of the four cores
     spec = write_spec(TINY)
     lines = []
     run = dict(eval_every=100, eval_episodes=1, workspace=tmp_path / "ws", log=lines.append)
     compare("Hopper-v5", parse_algos(f"bsac:{spec}"), [0, 1], 200, **run)
-    assert threads_seen == [2, 2]
+    assert planned[-1] == [2, 2]
     assert "1 at a time; 4 cores, ~2 kept busy by other processes: 2 torch threads per run" in lines
+    compare("Hopper-v5", parse_algos(f"bsac:{spec}"), [0, 1, 2], 200, workers=2, **run)
+    assert (
+        planned[-1] == [1, 1, 1]
+        and "2 at a time; 4 cores, ~2 kept busy by other processes: 1 torch thread per run" in lines
+    )
+    compare("Hopper-v5", parse_algos(f"bsac:{spec}"), [0], 200, workers=4, **run)  # one run: all the free cores
+    assert planned[-1] == [2]
     compare("Hopper-v5", parse_algos(f"bsac:{spec}"), [0], 200, threads=3, **run)
-    assert threads_seen[-1] == 3 and "1 at a time; 3 torch threads per run (--threads)" in lines
+    assert planned[-1] == [3] and "1 at a time; 3 torch threads per run (--threads)" in lines
+
+
+def test_a_run_gets_the_threads_compare_chose_and_records_them(write_spec, tmp_path, monkeypatch):
+    import json
+
+    import torch
+
+    from bsn.training import runtime
+
+    monkeypatch.setattr(runtime, "usable_cores", lambda: 4)
+    monkeypatch.setattr(runtime, "busy_cores", lambda: 0.0)  # left to itself a run would take all four
+    before = torch.get_num_threads()
+    try:
+        (outcome,) = compare(
+            "Hopper-v5",
+            parse_algos(f"bsac:{write_spec(TINY)}"),
+            [0],
+            200,
+            threads=1,
+            eval_every=100,
+            eval_episodes=1,
+            workspace=tmp_path / "ws",
+            log=lambda *_: None,
+        )
+    finally:
+        torch.set_num_threads(before)
+    assert outcome["status"] == "finished"
+    (row,) = ResultsDB(tmp_path / "ws" / "results.db").runs()
+    config = json.loads((tmp_path / "ws" / "runs" / "Hopper-v5" / "bsac" / "seed0-200" / "config.json").read_text())
+    assert config["threads"] == 1 and config["runtime"]["threads"] == 1
+    assert json.loads(row["config"])["threads"] == 1  # SB3 runs, which keep no config.json, record it here too
 
 
 def test_what_makes_two_runs_the_same_run(write_spec, tmp_path):

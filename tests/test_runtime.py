@@ -9,7 +9,7 @@ from typer.testing import CliRunner
 from bsn.runs.run_dir import CsvLog
 from bsn.spec.models import TrainConfig
 from bsn.training import runtime
-from bsn.training.trainer import TrainingError, planned_updates, train
+from bsn.training.trainer import TrainingError, planned_updates, resume, train
 from bsn_cli.main import app
 from conftest import TINY_HOPPER
 
@@ -117,6 +117,8 @@ def test_a_metric_without_a_column_is_an_error(tmp_path):
         (2, 2, 0.0, 1),  # split among the workers
         (1, 2, 1.0, 1),  # another run holds one of the two cores (the 13x oversubscription case)
         (1, 2, 0.4, 2),  # background noise is not a busy core
+        (1, 4, 1.6, 2),  # 1.6 busy cores hold two
+        (1, 4, 0.5, 3),  # half a core counts as one
         (2, 16, 3.2, 6),
         (3, 2, 2.0, 1),  # never fewer than one thread, even on a full machine
         (1, 8, 7.6, 1),
@@ -126,23 +128,97 @@ def test_threads_per_worker_leave_the_cores_other_processes_keep_busy(workers, c
     threads, why = runtime.threads_per_worker(workers, cores=cores, busy=busy)
     assert threads == expected
     assert f"{cores} cores" in why and f"{expected} torch thread" in why
-    assert ("kept busy by other processes" in why) == (round(busy) > 0)
+    assert ("kept busy by other processes" in why) == (busy >= 0.5)
 
 
-def test_busy_cores_is_the_busy_share_of_the_cpu_time_between_two_samples(monkeypatch):
-    samples = iter([(1_000, 10_000), (1_300, 10_400)])  # (busy, total) jiffies: 300 of 400 busy
-    monkeypatch.setattr(runtime, "_cpu_times", lambda: next(samples))
-    monkeypatch.setattr(runtime.os, "cpu_count", lambda: 4)
-    assert runtime.busy_cores(sample_s=0) == pytest.approx(3.0)  # 75% of 4 cores
+PROC_STAT_LINES = (
+    "cpu  {sum}\n"  # the all-cores line, which must not be counted again
+    "cpu0 {a} 0 {b} {idle0} {io0} 0 0 {steal} 7 0\n"
+    "cpu1 {user1} 0 100 {idle1} 0 0 0 0 0 0\n"
+    "cpu2 900 0 100 {idle2} 0 0 0 0 0 0\n"  # outside the affinity mask below
+    "intr 12345 0 0\nctxt 999\n"
+)
+
+
+def _proc_stat(a, b, idle0, io0, steal, idle1, idle2, user1=100):
+    fields = dict(a=a, b=b, idle0=idle0, io0=io0, steal=steal, idle1=idle1, idle2=idle2, user1=user1)
+    return PROC_STAT_LINES.format(sum="1 2 3 4 5 6 7 8", **fields)
+
+
+def test_cpu_times_sum_the_per_core_lines_of_the_usable_cores(tmp_path, monkeypatch):
+    stat = tmp_path / "stat"
+    stat.write_text(_proc_stat(a=300, b=50, idle0=1_000, io0=40, steal=10, idle1=800, idle2=0))
+    monkeypatch.setattr(runtime, "PROC_STAT", str(stat))
+    # cpu0: busy user+system+steal 360 (the guest column is already in user's), idle+iowait 1,040;
+    # cpu1: busy 200, idle 800. cpu2 and the all-cores line are not counted.
+    assert runtime._cpu_times({0, 1}) == (360 + 200, 1_400 + 1_000)
+    assert runtime._cpu_times({1}) == (200, 1_000)
+    stat.write_text("cpu0 1 2\n")  # a line too short to read
+    assert runtime._cpu_times({0}) is None
+    monkeypatch.setattr(runtime, "PROC_STAT", str(tmp_path / "missing"))
+    assert runtime._cpu_times({0}) is None
+
+
+def test_busy_cores_is_the_busy_share_of_the_usable_cores_between_two_samples(tmp_path, monkeypatch):
+    stat = tmp_path / "stat"
+    monkeypatch.setattr(runtime, "PROC_STAT", str(stat))
+    monkeypatch.setattr(runtime.os, "sched_getaffinity", lambda pid: {0, 1})
+    slept = []
+
+    def sleep(seconds):  # half a second at 100 jiffies/s: cpu0 busy 50 of 50, cpu1 25 of 50; cpu2 is not ours
+        slept.append(seconds)
+        stat.write_text(_proc_stat(a=350, b=0, idle0=1_000, io0=0, steal=0, user1=125, idle1=825, idle2=0))
+
+    stat.write_text(_proc_stat(a=300, b=0, idle0=1_000, io0=0, steal=0, idle1=800, idle2=0))
+    monkeypatch.setattr("time.sleep", sleep)
+    monkeypatch.setattr("time.process_time", iter([10.0, 10.0]).__next__)  # this process idle meanwhile
+    monkeypatch.setattr("time.monotonic", iter([0.0, 0.5]).__next__)
+    assert runtime.busy_cores(sample_s=0.5) == pytest.approx(1.5)  # what was busy before the first sample is not
+    assert slept == [0.5]
+
+
+def test_busy_cores_leaves_out_this_process_own_cpu_time(tmp_path, monkeypatch):
+    stat = tmp_path / "stat"
+    monkeypatch.setattr(runtime, "PROC_STAT", str(stat))
+    monkeypatch.setattr(runtime.os, "sched_getaffinity", lambda pid: {0, 1})
+    stat.write_text(_proc_stat(a=300, b=0, idle0=1_000, io0=0, steal=0, idle1=800, idle2=0))
+    busy_both = _proc_stat(a=350, b=0, idle0=1_000, io0=0, steal=0, user1=150, idle1=800, idle2=0)
+    monkeypatch.setattr("time.sleep", lambda s: stat.write_text(busy_both))  # both cores busy
+    monkeypatch.setattr("time.process_time", iter([10.0, 10.5]).__next__)  # half a core of it was ours
+    monkeypatch.setattr("time.monotonic", iter([0.0, 0.5]).__next__)
+    assert runtime.busy_cores(sample_s=0.5) == pytest.approx(1.0)
 
 
 def test_busy_cores_reads_this_machine():
-    times = runtime._cpu_times()
-    if times is not None:  # Linux: /proc/stat
-        busy, total = times
-        assert 0 <= busy <= total and total > 0
-    assert 0.0 <= runtime.busy_cores(sample_s=0.2) <= (runtime.os.cpu_count() or 1) + 1e-9
-    assert 1 <= runtime.usable_cores() <= (runtime.os.cpu_count() or 1)
+    assert 0.0 <= runtime.busy_cores(sample_s=0.2) <= runtime.os.cpu_count()
+
+
+@pytest.mark.parametrize(
+    ("affinity", "v2", "v1", "expected"),
+    [
+        ({0, 1, 2, 3}, None, None, 4),  # no cgroup limit: the affinity mask
+        ({0, 1, 2, 3}, "max 100000", None, 4),  # cgroup v2, unlimited
+        ({0, 1, 2, 3}, "150000 100000", None, 2),  # docker --cpus=1.5: two threads' worth, rounded up
+        ({0, 1, 2, 3}, "50000 100000", None, 1),
+        ({0, 1}, "800000 100000", None, 2),  # a quota above the mask: the mask
+        ({0, 1, 2, 3}, None, ("100000", "100000"), 1),  # cgroup v1
+        ({0, 1, 2, 3}, None, ("-1", "100000"), 4),  # cgroup v1, unlimited
+    ],
+)
+def test_usable_cores_are_the_affinity_mask_capped_by_the_cgroup_quota(
+    tmp_path, monkeypatch, affinity, v2, v1, expected
+):
+    monkeypatch.setattr(runtime.os, "sched_getaffinity", lambda pid: affinity)
+    for name, text in (
+        ("CGROUP_V2_CPU_MAX", v2),
+        ("CGROUP_V1_CPU_QUOTA", v1 and v1[0]),
+        ("CGROUP_V1_CPU_PERIOD", v1 and v1[1]),
+    ):
+        path = tmp_path / name
+        if text is not None:
+            path.write_text(text + "\n")
+        monkeypatch.setattr(runtime, name, str(path))
+    assert runtime.usable_cores() == expected
 
 
 def test_a_run_beside_a_busy_core_takes_only_the_free_ones(write_spec, tmp_path, monkeypatch):
@@ -153,8 +229,11 @@ def test_a_run_beside_a_busy_core_takes_only_the_free_ones(write_spec, tmp_path,
     try:
         result = train(spec, steps=60, run_dir=tmp_path / "run", progress=False, log=messages.append)
         assert torch.get_num_threads() == 1
+        monkeypatch.setattr(runtime, "busy_cores", lambda: 0.0)  # the other training has ended
+        resume(result.run_dir, steps=80, progress=False, log=messages.append)
+        assert torch.get_num_threads() == 1  # a resumed run continues with its own count
     finally:
         torch.set_num_threads(before)
     config = json.loads((result.run_dir / "config.json").read_text())
-    assert config["threads"] == 1 and config["runtime"]["threads"] == 1
+    assert config["threads"] == 1 and [r["threads"] for r in config["runtime_history"]] == [1, 1]
     assert "threads: 2 cores, ~1 kept busy by other processes: 1 torch thread per run (threads= to choose)" in messages

@@ -77,7 +77,7 @@ def plan(
     eval_every: int,
     eval_episodes: int,
     workspace: Path,
-    threads: int,
+    threads: int | None,
     sb3_checkpoint_every: int = CHECKPOINT_EVERY,
     precision: str = "float32",
     device: str = "auto",
@@ -200,7 +200,8 @@ def _run_job(job: dict) -> dict:
                 "and its row to run it again",
             }
         return {"key": key, "status": "skipped"}
-    config = {k: job[k] for k in ("env", "label", "spec_path", "sb3", "seed", "steps", "eval_every", "eval_episodes")}
+    keys = ("env", "label", "spec_path", "sb3", "seed", "steps", "eval_every", "eval_episodes", "threads")
+    config = {k: job[k] for k in keys}  # threads: this segment's (a resumed bsn run keeps its recorded count)
     run_id = db.upsert_run(
         key,
         env=job["env"],
@@ -249,6 +250,7 @@ def _run_job(job: dict) -> dict:
                     steps=job["steps"],
                     seed=job["seed"],
                     run_dir=run_dir,
+                    threads=job["threads"],
                     overrides=overrides,
                     progress=False,
                     log=lambda *_: None,
@@ -350,12 +352,6 @@ def compare(
         require("stable_baselines3", purpose="the sb3-* baselines")
     ResultsDB(workspace / "results.db")  # create it before workers race to
     with _lock(workspace):  # held until this returns or the process ends
-        if threads is None:
-            from bsn.training.runtime import threads_per_worker
-
-            threads, why = threads_per_worker(workers)
-        else:
-            why = f"{threads} torch thread{'s' if threads > 1 else ''} per run (--threads)"
         jobs = plan(
             env,
             algos,
@@ -370,9 +366,10 @@ def compare(
             device,
         )
         log(f"{len(jobs)} runs ({len(algos)} algorithms x {len(seeds)} seeds, {steps} steps each) -> {workspace}")
-        if not use_ray:
-            log(f"{min(max(1, workers), len(jobs))} at a time; {why}")
         done, jobs = _split_committed(jobs, committed, log)
+        threads = _threads_per_run(threads, workers, len(jobs), use_ray, log)
+        for job in jobs:
+            job["threads"] = threads
         stop = threading.Event()
         if progress_every > 0:
             keys = [run_key(j["env"], j["label"], j["seed"], j["steps"]) for j in jobs]
@@ -382,6 +379,25 @@ def compare(
             return done + _run_jobs(jobs, workers, use_ray, ray_address, threads, log)
         finally:
             stop.set()
+
+
+def _threads_per_run(threads: int | None, workers: int, jobs: int, use_ray: bool, log) -> int:
+    """Each run's torch threads: `threads` if given; for local workers the cores other processes
+    leave free, shared among the runs that will run at once; for Ray tasks (which may run on other
+    machines, so this one's load says nothing) this machine's cores over `workers`."""
+    from bsn.training.runtime import threads_per_worker, usable_cores
+
+    at_once = max(1, min(workers, jobs))
+    if threads is not None:
+        why = f"{threads} torch thread{'s' if threads > 1 else ''} per run (--threads)"
+    elif use_ray:
+        threads = max(1, usable_cores() // max(1, workers))
+        why = f"{threads} torch thread{'s' if threads > 1 else ''} and CPUs per Ray task"
+    else:
+        threads, why = threads_per_worker(at_once)
+    if jobs:
+        log(f"{'Ray tasks' if use_ray else f'{at_once} at a time'}; {why}")
+    return threads
 
 
 def _lock(workspace: Path):
