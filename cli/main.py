@@ -4,6 +4,7 @@ into a clear message and a non-zero exit code."""
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
@@ -51,30 +52,38 @@ def _user_errors(*known: type[Exception]):
 
 
 @contextmanager
-def _stop_on_sigterm():
+def _stop_on_sigterm(on_first: Callable[[], None] | None = None, on_exit: Callable[[], None] | None = None):
     """SIGTERM (from `timeout`, `kill`, a batch scheduler ending a job) stops training as Ctrl-C
     does: the run saves a checkpoint and can be resumed, instead of losing what it did since the
     last one. Only the first SIGTERM does: `timeout` sends one to the command and another to its
     process group, and a second KeyboardInterrupt would cut that checkpoint short (SIGKILL still
-    ends it at once). The previous handler comes back afterwards (the CLI also runs inside tests)."""
+    ends it at once). The KeyboardInterrupt can be lost (library code with a bare `except:` may
+    swallow it; it happened once in a study run), so the first signal is also recorded: the list
+    this yields is non-empty from then on, for the trainer's `should_stop` to read every step, and
+    `on_first` is called. The previous handler comes back afterwards (the CLI also runs inside
+    tests), and `on_exit` is called."""
     import signal
     import threading
 
+    received: list[int] = []
     if threading.current_thread() is not threading.main_thread():  # only the main thread may set one
-        yield
+        yield received
         return
-    received = []
 
     def first_only(signum, frame) -> None:
         if not received:
             received.append(signum)
+            if on_first is not None:
+                on_first()
             raise KeyboardInterrupt
 
     previous = signal.signal(signal.SIGTERM, first_only)
     try:
-        yield
+        yield received
     finally:
         signal.signal(signal.SIGTERM, previous)
+        if on_exit is not None:
+            on_exit()
 
 
 def _headless_gl() -> None:
@@ -226,13 +235,19 @@ def train(
     from bsn.training.trainer import resume as resume_run
     from bsn.training.trainer import train as train_run
 
-    with _stop_on_sigterm(), _user_errors(TrainingError, CheckpointError, EnvError, RobotModelError, OSError):
+    with (
+        _stop_on_sigterm() as stop_received,
+        _user_errors(TrainingError, CheckpointError, EnvError, RobotModelError, OSError),
+    ):
+        should_stop = lambda: bool(stop_received)  # noqa: E731 - a lost KeyboardInterrupt still stops the run
         if resume is not None:
             if spec is not None or set_:
                 raise _fail("--resume continues a run with its recorded spec; do not pass a spec or --set")
             if threads is not None:
                 raise _fail("--resume continues a run with its recorded torch threads; do not pass --threads")
-            result = resume_run(resume, steps=steps, device=device, progress=progress, log=out.print)
+            result = resume_run(
+                resume, steps=steps, device=device, progress=progress, log=out.print, should_stop=should_stop
+            )
         elif spec is None:
             raise _fail("give a spec file, or --resume RUN_DIR")
         else:
@@ -249,6 +264,7 @@ def train(
                 device=device,
                 progress=progress,
                 log=out.print,
+                should_stop=should_stop,
             )
     last = result.final_return
     summary = f"{result.status} at step {result.step}" + (
@@ -374,11 +390,12 @@ def compare(
     ] = None,
 ) -> None:
     """Run bsn specs and SB3 baselines on the same env, budget, seeds and evaluation protocol."""
-    from bsn.study.compare import CompareError, parse_algos
+    from bsn.study.compare import CompareError, parse_algos, set_stop_requested
     from bsn.study.compare import compare as run_compare
 
     try:
-        with _stop_on_sigterm(), _user_errors(CompareError):
+        stop = dict(on_first=lambda: set_stop_requested(True), on_exit=lambda: set_stop_requested(False))
+        with _stop_on_sigterm(**stop), _user_errors(CompareError):
             outcomes = run_compare(
                 env,
                 parse_algos(algos),

@@ -173,6 +173,19 @@ def test_a_run_gets_the_threads_compare_chose_and_records_them(write_spec, tmp_p
     assert json.loads(row["config"])["threads"] == 1  # SB3 runs, which keep no config.json, record it here too
 
 
+def test_a_stop_requested_in_this_process_starts_no_run(write_spec, tmp_path):
+    from bsn.study.compare import set_stop_requested
+
+    set_stop_requested(True)  # what `bsn compare`'s SIGTERM handler does, in case its KeyboardInterrupt is lost
+    try:
+        (outcome,) = compare(
+            "Hopper-v5", parse_algos(f"bsac:{write_spec(TINY)}"), [0], 200, workspace=tmp_path, log=lambda *_: None
+        )
+    finally:
+        set_stop_requested(False)
+    assert outcome["status"] == "not started"
+
+
 def test_what_makes_two_runs_the_same_run(write_spec, tmp_path):
     from bsn.study.compare import plan
 

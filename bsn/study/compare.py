@@ -156,6 +156,13 @@ def _on_stop_signal(signum, frame) -> None:
         raise KeyboardInterrupt
 
 
+def set_stop_requested(stop: bool) -> None:
+    """Ask the runs of this process to stop at their next step (True), or clear that (False). A
+    signal handler's KeyboardInterrupt can be swallowed by library code; this flag cannot."""
+    global _stopping
+    _stopping = stop
+
+
 def _stop_asked() -> bool:
     return _stopping or (_stop_event is not None and _stop_event.is_set())
 
