@@ -392,14 +392,14 @@ def _threads_per_run(threads: int | None, workers: int, jobs: int, use_ray: bool
     """Each run's torch threads: `threads` if given; for local workers the cores other processes
     leave free, shared among the runs that will run at once; for Ray tasks (which may run on other
     machines, so this one's load says nothing) this machine's cores over `workers`."""
-    from bsn.training.runtime import threads_per_worker, usable_cores
+    from bsn.training.runtime import thread_count, threads_per_worker, usable_cores
 
     at_once = max(1, min(workers, jobs))
     if threads is not None:
-        why = f"{threads} torch thread{'s' if threads > 1 else ''} per run (--threads)"
+        why = f"{thread_count(threads)} per run (--threads)"
     elif use_ray:
         threads = max(1, usable_cores() // max(1, workers))
-        why = f"{threads} torch thread{'s' if threads > 1 else ''} and CPUs per Ray task"
+        why = f"{thread_count(threads)} and CPUs per Ray task"
     else:
         threads, why = threads_per_worker(at_once)
     if jobs:

@@ -177,7 +177,12 @@ def threads_per_worker(workers: int, cores: int | None = None, busy: float | Non
     taken = min(cores, math.floor(busy + 0.5))
     threads = max(1, (cores - taken) // max(1, workers))
     held = f", ~{taken} kept busy by other processes" if taken > 0 else ""
-    return threads, f"{cores} cores{held}: {threads} torch thread{'s' if threads > 1 else ''} per run"
+    return threads, f"{cores} cores{held}: {thread_count(threads)} per run"
+
+
+def thread_count(threads: int) -> str:
+    """'1 torch thread', '2 torch threads'."""
+    return f"{threads} torch thread{'s' if threads > 1 else ''}"
 
 
 def cpu_capability() -> str:
