@@ -186,6 +186,51 @@ def test_a_stop_requested_in_this_process_starts_no_run(write_spec, tmp_path):
     assert outcome["status"] == "not started"
 
 
+def test_a_worker_stopped_by_the_sweep_keeps_saving_when_the_sweep_signal_arrives(write_spec, tmp_path, monkeypatch):
+    """The sweep sets its stop event, then signals each worker. A run that saw the event first is
+    writing its checkpoint when the signal lands: the signal must not cut that save short."""
+    import signal
+
+    import bsn.runs.checkpoint as checkpoint
+    import bsn.study.compare as compare_module
+
+    class StopAfter:  # the sweep's event, set once the run has asked this many times (once a step)
+        def __init__(self, asks: int):
+            self.asks = asks
+
+        def is_set(self) -> bool:
+            self.asks -= 1
+            return self.asks < 0
+
+    save = checkpoint.save_atomic
+
+    def save_while_signalled(state, path):
+        signal.raise_signal(signal.SIGINT)  # the sweep's signal, arriving during the stop's save
+        return save(state, path)
+
+    monkeypatch.setattr(checkpoint, "save_atomic", save_while_signalled)
+    monkeypatch.setattr(compare_module, "_stopping", False)
+    monkeypatch.setattr(compare_module, "_stop_event", None)  # _worker_init sets both: undo it for the tests after
+    handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        compare_module._worker_init(StopAfter(150))
+        spec = write_spec(TINY.replace("checkpoint_every: 100", "checkpoint_every: 40000"))  # one save: the stop's
+        (job,) = compare_module.plan("Hopper-v5", parse_algos(f"bsac:{spec}"), [0], 1000, 500, 1, tmp_path / "ws", 1)
+        try:
+            outcome = compare_module.run_job(job)
+        except KeyboardInterrupt:  # caught here: pytest would take it for a Ctrl-C and stop the suite
+            pytest.fail("the sweep's signal cut the stop's checkpoint short")
+    finally:
+        for sig, handler in handlers.items():
+            signal.signal(sig, handler)
+    assert outcome["status"] == "interrupted"
+    from bsn.runs.checkpoint import step_of
+
+    (saved,) = RunDir(job["run_dir"]).checkpoints()
+    assert 100 <= step_of(saved) <= 150  # where the event stopped it, not the end
+    assert ResultsDB(tmp_path / "ws" / "results.db").runs()[0]["status"] == "interrupted"
+
+
 def test_what_makes_two_runs_the_same_run(write_spec, tmp_path):
     from bsn.study.compare import plan
 
@@ -505,7 +550,7 @@ def test_ctrl_c_while_the_workers_start_stops_the_sweep_without_tracebacks(write
     ws = tmp_path / "ws"
     proc = _start_sweep(spec, ws)
     try:
-        deadline = time.monotonic() + 120
+        deadline = time.monotonic() + 300  # a hang guard: on a loaded machine starting them can take minutes
         while len(_workers_of(proc.pid)) < 2:
             assert proc.poll() is None, f"exited {proc.returncode} before starting its workers"
             assert time.monotonic() < deadline, "no workers in time"
@@ -577,9 +622,13 @@ def _stop_after(proc, evaluations_of, deadline_s=300):
 
 
 def _kill_group(proc):
+    """SIGKILL the sweep's whole process group: its workers too, even where the sweep itself has
+    exited (a worker left behind would take the cores of the tests after it)."""
     import os
     import signal
 
-    if proc.poll() is None:
+    try:
         os.killpg(proc.pid, signal.SIGKILL)
-        proc.wait()
+    except ProcessLookupError:  # the group is gone
+        pass
+    proc.wait()

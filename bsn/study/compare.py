@@ -164,7 +164,13 @@ def set_stop_requested(stop: bool) -> None:
 
 
 def _stop_asked() -> bool:
-    return _stopping or (_stop_event is not None and _stop_event.is_set())
+    global _stopping
+    if not _stopping and _stop_event is not None and _stop_event.is_set():
+        # A run that stops on the event saves its checkpoint next; the signal the sweep sends
+        # right after the event must find the stop recorded, or its KeyboardInterrupt cuts that
+        # save short (the run is then marked interrupted with no checkpoint of its stop).
+        _stopping = True
+    return _stopping
 
 
 def _worker_init(stop_event=None) -> None:
