@@ -105,6 +105,77 @@ def test_interrupted_and_resumed_equals_straight_through(write_spec, tmp_path, m
     assert read_csv(straight.run_dir / "evaluations.csv") == read_csv(resumed.run_dir / "evaluations.csv")
 
 
+@pytest.mark.parametrize(
+    "stopped_in, at_step",
+    [("the episodes", 200), ("the results store's write", 200), ("the CSV write", 200), ("the episodes", 300)],
+)
+def test_a_stop_during_an_evaluation_is_evaluated_again_on_resume(
+    write_spec, tmp_path, monkeypatch, stopped_in, at_step
+):
+    """A Ctrl-C (or the sweep's signal) lands while step `at_step` is being evaluated: the checkpoint
+    is taken at that step, and the resumed run evaluates it (once, with the returns an unstopped run
+    gets) instead of going on without it; training itself is unchanged."""
+    import bsn.training.trainer as trainer_module
+
+    straight = run_tiny(write_spec, tmp_path, "straight")
+    recorded = []  # what a results store (bsn compare's) received
+    calls = []
+
+    def stop_in_evaluation(real):  # each hook is called once per evaluation (steps 100, 200, 300)
+        def wrapper(*args):
+            calls.append(1)
+            if len(calls) == at_step // 100:
+                raise KeyboardInterrupt
+            return real(*args)
+
+        return wrapper
+
+    hooks = {"the episodes": "evaluate", "the CSV write": "evaluation_row"}
+    if stopped_in in hooks:
+        real = getattr(trainer_module, hooks[stopped_in])
+        monkeypatch.setattr(trainer_module, hooks[stopped_in], stop_in_evaluation(real))
+        on_eval = recorded.append
+    else:
+        on_eval = stop_in_evaluation(recorded.append)
+    interrupted = run_tiny(write_spec, tmp_path, "stopped", on_eval=on_eval)
+    assert interrupted.status == "interrupted" and interrupted.step == at_step
+    assert [e["step"] for e in interrupted.evaluations] == list(range(100, at_step, 100))
+    monkeypatch.undo()
+    resumed = resume(interrupted.run_dir, progress=False, log=lambda *_: None, on_eval=recorded.append)
+    assert resumed.status == "finished" and [e["step"] for e in resumed.evaluations] == [100, 200, 300]
+    assert read_csv(straight.run_dir / "evaluations.csv") == read_csv(resumed.run_dir / "evaluations.csv")
+    assert rows_without_time(straight.run_dir / "metrics.csv") == rows_without_time(resumed.run_dir / "metrics.csv")
+    assert sorted({e["step"] for e in recorded}) == [100, 200, 300]
+
+
+@pytest.mark.parametrize("stop_at, status", [(130, "interrupted"), (None, "finished")], ids=["stopped", "at the end"])
+def test_a_second_stop_during_the_checkpoint_save_saves_it_again(write_spec, tmp_path, monkeypatch, stop_at, status):
+    """A second Ctrl-C while the stop's checkpoint (or the final one) is being written: the save is
+    redone, not lost; a run whose steps were all taken stays finished."""
+    real_save = checkpoint.save_atomic
+    cut_short = []
+
+    def save_interrupted_once(state, path):
+        if not cut_short and state["step"] == (stop_at or 300):
+            cut_short.append(state["step"])
+            raise KeyboardInterrupt
+        return real_save(state, path)
+
+    monkeypatch.setattr(checkpoint, "save_atomic", save_interrupted_once)
+    asked = []
+
+    def should_stop():  # asked before each step: with stop_at 130, True before step 131
+        asked.append(1)
+        return stop_at is not None and len(asked) > stop_at
+
+    try:
+        result = run_tiny(write_spec, tmp_path, "r", should_stop=should_stop)
+    except KeyboardInterrupt:  # caught here: pytest would take it for a Ctrl-C and stop the suite
+        pytest.fail("the second stop escaped the save instead of the save being redone")
+    assert cut_short == [stop_at or 300] and result.status == status and result.step == (stop_at or 300)
+    assert checkpoint.step_of(RunDir(result.run_dir).checkpoints()[-1]) == result.step
+
+
 def test_a_failed_compilation_is_reported_and_training_goes_on_eagerly(write_spec, tmp_path, monkeypatch):
     from bsn.training import update as updates
 

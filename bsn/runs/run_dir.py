@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import platform
 import subprocess
 from importlib import metadata
@@ -176,10 +177,12 @@ class CsvLog:
             return
         rows = read_csv(self.path)
         kept = [r for r in rows if int(float(r["step"])) <= step]
-        with open(self.path, "w", newline="") as f:
+        partial = self.path.with_name(self.path.name + ".tmp")  # replaced whole: a stop here loses no row
+        with open(partial, "w", newline="") as f:
             writer = csv.DictWriter(f, self.fields or list(rows[0]) if rows else [])
             writer.writeheader()
             writer.writerows(kept)
+        os.replace(partial, self.path)
 
 
 def read_csv(path: Path) -> list[dict[str, str]]:
@@ -188,7 +191,10 @@ def read_csv(path: Path) -> list[dict[str, str]]:
 
 
 def write_json(path: Path, data: dict) -> None:
-    Path(path).write_text(json.dumps(data, indent=2, sort_keys=False) + "\n")
+    """Written whole or not at all (a resumed run rewrites config.json; a stop then must not empty it)."""
+    partial = Path(path).with_name(Path(path).name + ".tmp")
+    partial.write_text(json.dumps(data, indent=2, sort_keys=False) + "\n")
+    os.replace(partial, path)
 
 
 def read_json(path: Path) -> dict:

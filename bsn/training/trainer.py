@@ -107,6 +107,9 @@ class Trainer:
         compile_pending = self.runtime.compile  # say why the first update stalls
         try:
             with bar:
+                if self._evaluation_missed():
+                    self.eval_log.truncate_after(self.step - 1)  # a row the interrupted one wrote
+                    self._evaluate()
                 while self.step < self.total_steps:
                     if self.should_stop is not None and self.should_stop():
                         raise KeyboardInterrupt
@@ -127,7 +130,7 @@ class Trainer:
                     self.wall_time = time.perf_counter() - started
                     if step % self.cfg.log_every == 0 or step == self.total_steps:
                         self._log(metrics)
-                    if step % self.cfg.eval_every == 0 or step == self.total_steps:
+                    if self._evaluation_due():
                         self._evaluate()
                     if step % self.cfg.checkpoint_every == 0 and step < self.total_steps:
                         self.save_checkpoint()
@@ -135,7 +138,12 @@ class Trainer:
         except KeyboardInterrupt:
             status = "interrupted"
             log(f"interrupted at step {self.step}; saving a checkpoint")
-        self.save_checkpoint()
+        try:
+            self.save_checkpoint()
+        except KeyboardInterrupt:  # a stop that landed in this save (a second Ctrl-C): save again
+            if self.step < self.total_steps:
+                status = "interrupted"
+            self.save_checkpoint()
         self._finish()
         return TrainResult(self.run_dir, self.step, status, list(self.evaluations))
 
@@ -217,6 +225,15 @@ class Trainer:
         names = self.agent.metric_names()
         return ["step", "episodes", "updates", "charts/episode_return", *names, "time/wall_s", "time/steps_per_s"]
 
+    def _evaluation_due(self) -> bool:
+        return self.step % self.cfg.eval_every == 0 or self.step == self.total_steps
+
+    def _evaluation_missed(self) -> bool:
+        """A resumed run at an evaluation step without that step's evaluation: the stop landed in it
+        (the checkpoint holds only evaluations recorded everywhere, see _evaluate)."""
+        done = self.evaluations[-1]["step"] if self.evaluations else 0
+        return 0 < self.step and self._evaluation_due() and done != self.step
+
     def _evaluate(self) -> None:
         actor = self.agent.actor
 
@@ -226,10 +243,13 @@ class Trainer:
 
         returns = evaluate(policy, self.eval_env, self.cfg.eval_episodes, self.seed + EVAL_SEED_OFFSET)
         record = evaluation_record(self.step, returns)
-        self.evaluations.append(record)
+        # Kept last, once the results store and the CSV have it: a stop in between leaves the
+        # evaluation out of the checkpoint, and the resumed run does it again (the same returns:
+        # fixed episode seeds, a deterministic policy) instead of never.
         if self.on_eval is not None:
-            self.on_eval(record)
+            self.on_eval(record)  # e.g. bsn compare's results store: it replaces a step's row
         self.eval_log.write(evaluation_row(record))
+        self.evaluations.append(record)
         self._writer().add_scalar("eval/mean_return", record["mean"], self.step)
 
     def _writer(self):
