@@ -187,31 +187,37 @@ def test_a_stop_requested_in_this_process_starts_no_run(write_spec, tmp_path):
 
 
 def test_a_worker_stopped_by_the_sweep_keeps_saving_when_the_sweep_signal_arrives(write_spec, tmp_path, monkeypatch):
-    """The sweep sets its stop event, then signals each worker. A run that saw the event first is
+    """The sweep sets its stop flag, then signals each worker. A run that saw the flag first is
     writing its checkpoint when the signal lands: the signal must not cut that save short."""
     import signal
+
+    import torch
 
     import bsn.runs.checkpoint as checkpoint
     import bsn.study.compare as compare_module
 
-    class StopAfter:  # the sweep's event, set once the run has asked this many times (once a step)
+    class StopAfter:  # the sweep's flag, 1 once the run has asked this many times (once a step)
         def __init__(self, asks: int):
             self.asks = asks
 
-        def is_set(self) -> bool:
+        @property
+        def value(self) -> int:
             self.asks -= 1
-            return self.asks < 0
+            return int(self.asks < 0)
 
     save = checkpoint.save_atomic
+    saved_steps = []
 
     def save_while_signalled(state, path):
+        saved_steps.append(state["step"])
         signal.raise_signal(signal.SIGINT)  # the sweep's signal, arriving during the stop's save
         return save(state, path)
 
     monkeypatch.setattr(checkpoint, "save_atomic", save_while_signalled)
     monkeypatch.setattr(compare_module, "_stopping", False)
-    monkeypatch.setattr(compare_module, "_stop_event", None)  # _worker_init sets both: undo it for the tests after
+    monkeypatch.setattr(compare_module, "_stop_flag", None)  # _worker_init sets both: undo it for the tests after
     handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    threads = torch.get_num_threads()  # the job sets its own
     try:
         compare_module._worker_init(StopAfter(150))
         spec = write_spec(TINY.replace("checkpoint_every: 100", "checkpoint_every: 40000"))  # one save: the stop's
@@ -221,13 +227,15 @@ def test_a_worker_stopped_by_the_sweep_keeps_saving_when_the_sweep_signal_arrive
         except KeyboardInterrupt:  # caught here: pytest would take it for a Ctrl-C and stop the suite
             pytest.fail("the sweep's signal cut the stop's checkpoint short")
     finally:
+        torch.set_num_threads(threads)
         for sig, handler in handlers.items():
             signal.signal(sig, handler)
     assert outcome["status"] == "interrupted"
     from bsn.runs.checkpoint import step_of
 
+    # asked once by run_job, then before every step: the 151st ask, True, comes at step 149
     (saved,) = RunDir(job["run_dir"]).checkpoints()
-    assert 100 <= step_of(saved) <= 150  # where the event stopped it, not the end
+    assert saved_steps == [149] and step_of(saved) == 149  # the stop's save, and only it, made whole
     assert ResultsDB(tmp_path / "ws" / "results.db").runs()[0]["status"] == "interrupted"
 
 

@@ -142,9 +142,11 @@ def plan(
 # are ignored, so they cannot cut that checkpoint short; a job handed over after it never starts.
 _stopping = False
 _running = False
-# Set by the sweep when it stops: a worker still starting up ignores Ctrl-C (see _run_in_pool), so
-# the signal the sweep sends it may be lost; this tells it too.
-_stop_event = None
+# A byte the sweep sets to 1 when it stops: a worker still starting up ignores Ctrl-C (see
+# _run_in_pool), so the signal the sweep sends it may be lost; this tells it too. Shared memory
+# read without a lock: a signal landing mid-read cannot leave it in a wrong state, as it can a
+# multiprocessing Event's semaphore.
+_stop_flag = None
 
 
 def _on_stop_signal(signum, frame) -> None:
@@ -165,19 +167,19 @@ def set_stop_requested(stop: bool) -> None:
 
 def _stop_asked() -> bool:
     global _stopping
-    if not _stopping and _stop_event is not None and _stop_event.is_set():
-        # A run that stops on the event saves its checkpoint next; the signal the sweep sends
-        # right after the event must find the stop recorded, or its KeyboardInterrupt cuts that
-        # save short (the run is then marked interrupted with no checkpoint of its stop).
+    if not _stopping and _stop_flag is not None and _stop_flag.value:
+        # A run that stops on the flag saves its checkpoint next; the signal the sweep sends right
+        # after setting it must find the stop recorded, or its KeyboardInterrupt cuts that save
+        # short (the run is then marked interrupted with no checkpoint of its stop).
         _stopping = True
     return _stopping
 
 
-def _worker_init(stop_event=None) -> None:
+def _worker_init(stop_flag=None) -> None:
     import signal
 
-    global _stop_event
-    _stop_event = stop_event
+    global _stop_flag
+    _stop_flag = stop_flag
     signal.signal(signal.SIGINT, _on_stop_signal)
     signal.signal(signal.SIGTERM, _on_stop_signal)
 
@@ -509,8 +511,8 @@ def _run_in_pool(jobs: list[dict], workers: int, outcomes: list[dict], log) -> N
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     context = multiprocessing.get_context("spawn")
-    stop_event = context.Event()
-    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init, initargs=(stop_event,))
+    stop_flag = context.RawValue("b", 0)
+    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init, initargs=(stop_flag,))
     try:
         with _ctrl_c_ignored_by_new_processes():  # the pool starts its workers as jobs are submitted
             futures = [pool.submit(run_job, job) for job in jobs]
@@ -520,13 +522,13 @@ def _run_in_pool(jobs: list[dict], workers: int, outcomes: list[dict], log) -> N
             if outcomes[-1]["status"] in ("interrupted", "not started"):  # a worker was signalled alone
                 raise KeyboardInterrupt
     except KeyboardInterrupt:
+        # From here until the workers have saved and recorded their runs (and the workspace lock
+        # goes), further signals would only cut that short: ignored, and the workers told first.
+        previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, signal.SIGTERM)}
+        stop_flag.value = 1
         log("stopping: the runs under way save a checkpoint (rerun the same command to resume them)")
-        stop_event.set()
         for child in multiprocessing.active_children():  # a SIGTERM reached only this process
             os.kill(child.pid, signal.SIGINT)
-        # Wait for the workers to save and record their runs before going on up (and releasing the
-        # workspace lock); further signals here would only cut that short.
-        previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, signal.SIGTERM)}
         try:
             pool.shutdown(wait=True, cancel_futures=True)
         finally:
