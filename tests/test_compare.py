@@ -50,7 +50,14 @@ def test_compare_runs_skips_and_resumes(write_spec, tmp_path, monkeypatch):
             raise KeyboardInterrupt
         original(self)
 
+    import bsn.study.compare as compare_module
+
+    def ran_on(commit: str, cpu: str) -> None:  # the checkout and the machine a segment runs on
+        monkeypatch.setattr(compare_module, "package_versions", lambda: {"commit": commit})
+        monkeypatch.setattr(compare_module, "cpu_model", lambda: cpu)
+
     monkeypatch.setattr(Trainer, "_env_step", interrupt)
+    ran_on("aaaaaaa", "CPU A")
     # A Ctrl-C stops the sweep, not only the run: seed 2's job after it never starts.
     with pytest.raises(KeyboardInterrupt):
         compare("Hopper-v5", algos[:1], [1, 2], 200, eval_every=100, eval_episodes=1, workspace=ws, log=lambda *_: None)
@@ -59,6 +66,7 @@ def test_compare_runs_skips_and_resumes(write_spec, tmp_path, monkeypatch):
     assert seen["row"]["status"] == "running" and seen["row"]["wall_s"] > 0
     first_segment = db.run("Hopper-v5/bsac/seed1/200")["wall_s"]
     monkeypatch.setattr(Trainer, "_env_step", original)
+    ran_on("bbbbbbb", "CPU B")
     resumed = compare(
         "Hopper-v5", algos[:1], [1], 200, eval_every=100, eval_episodes=1, workspace=ws, log=lambda *_: None
     )
@@ -66,6 +74,26 @@ def test_compare_runs_skips_and_resumes(write_spec, tmp_path, monkeypatch):
     run = db.run("Hopper-v5/bsac/seed1/200")
     assert [e["step"] for e in db.evals(run["id"])] == [100, 200]
     assert run["wall_s"] > first_segment >= seen["row"]["wall_s"]  # both sessions' time
+    # Its record names both segments' checkouts and CPUs, and so do the exported table and report.
+    import json
+
+    from bsn.study.evaluations import runs_from_db
+    from bsn.study.report import runs_table
+
+    versions = json.loads(run["versions"])
+    assert versions["commit"] == "aaaaaaa bbbbbbb" and versions["cpu"] == "CPU A + CPU B"
+    (record,) = [r for r in runs_from_db(db, "Hopper-v5") if r.algo == "bsac" and r.seed == 1]
+    assert record.commit == "aaaaaaa bbbbbbb" and record.cpu == "CPU A + CPU B"
+    table = runs_table("Hopper-v5", [record])
+    assert "| CPU A, CPU B | aaaaaaa, bbbbbbb |" in table
+    # A run started again from scratch (no checkpoint) names only the checkout that ran it.
+    ran_on("ccccccc", "CPU C")
+    for saved in RunDir(run["run_dir"]).checkpoints():
+        saved.unlink()
+    db.set_status(run["id"], "interrupted")
+    compare("Hopper-v5", algos[:1], [1], 200, eval_every=100, eval_episodes=1, workspace=ws, log=lambda *_: None)
+    versions = json.loads(db.run("Hopper-v5/bsac/seed1/200")["versions"])
+    assert versions["commit"] == "ccccccc" and versions["cpu"] == "CPU C"
 
 
 def test_a_study_continued_elsewhere_skips_the_runs_committed_and_reruns_a_changed_spec(write_spec, tmp_path):

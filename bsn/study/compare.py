@@ -24,6 +24,7 @@ from pathlib import Path
 from bsn.runs import checkpoint
 from bsn.runs.run_dir import RunDir, package_versions
 from bsn.study.baselines import CHECKPOINT_EVERY
+from bsn.study.evaluations import SEGMENT_SEPARATORS
 from bsn.study.results import ResultsDB
 from bsn.training.evaluation import EVAL_SEED_OFFSET
 from bsn.training.runtime import cpu_model
@@ -217,6 +218,9 @@ def _run_job(job: dict) -> dict:
         return {"key": key, "status": "skipped"}
     keys = ("env", "label", "spec_path", "sb3", "seed", "steps", "eval_every", "eval_episodes", "threads")
     config = {k: job[k] for k in keys}  # threads: this segment's (a resumed bsn run keeps its recorded count)
+    versions = package_versions() | {"cpu": cpu_model()}
+    if existing is not None and not changed and _resumable(job):
+        versions = _with_earlier_segments(versions, json.loads(existing["versions"] or "{}"))
     run_id = db.upsert_run(
         key,
         env=job["env"],
@@ -224,7 +228,7 @@ def _run_job(job: dict) -> dict:
         seed=job["seed"],
         steps=job["steps"],
         config=config,
-        versions=package_versions() | {"cpu": cpu_model()},
+        versions=versions,
         status="running",
         spec_hash=job["spec_hash"],
         run_dir=job["run_dir"],
@@ -301,6 +305,26 @@ def _run_job(job: dict) -> dict:
         return {"key": key, "status": "failed", "message": str(exc)}
     db.set_status(run_id, status, wall_s=clock.lap())
     return {"key": key, "status": status}
+
+
+def _resumable(job: dict) -> bool:
+    """Does the job's run directory hold a checkpoint to go on from?"""
+    if job["sb3"] is None:
+        return bool(RunDir(job["run_dir"]).checkpoints())
+    from bsn.study.baselines import latest_checkpoint
+
+    return latest_checkpoint(Path(job["run_dir"])) is not None
+
+
+def _with_earlier_segments(versions: dict, before: dict) -> dict:
+    """This segment's versions, with the commits and CPUs of the segments before it kept in front."""
+    joined = dict(versions)
+    for field, sep in SEGMENT_SEPARATORS.items():
+        segments = [v for v in str(before.get(field, "")).split(sep) if v]
+        if str(versions.get(field, "unknown")) not in segments:
+            segments.append(str(versions.get(field, "unknown")))
+        joined[field] = sep.join(segments)
+    return joined
 
 
 class _Clock:

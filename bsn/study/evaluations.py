@@ -7,7 +7,9 @@ docs/results/ENV_evaluations.csv has one row per evaluation:
 `returns` holds every episode's return (space-separated, 3 decimals, as in a run's
 evaluations.csv); mean and std keep full precision, so figures and tables drawn from the
 file are the ones drawn from results.db. `commit` is the bsn checkout that ran the run
-("unknown" for runs recorded before commits were, "-dirty" for uncommitted changes).
+("unknown" for runs recorded before commits were, "-dirty" for uncommitted changes); a run
+resumed from another checkout lists each, in order, space-separated (and its `cpu` each CPU,
+joined by " + "). Runs resumed before 2026-12-17 list only the last.
 
 Rows are keyed by (algo, seed, step). Exporting into an existing file replaces every row of
 each (algo, seed) the workspace has, as a whole (one run's rows, never two runs' mixed), and
@@ -32,6 +34,9 @@ from pathlib import Path
 from typing import NamedTuple
 
 from bsn.study.results import ResultsDB
+
+# How a resumed run's record lists every checkout and CPU that ran a part of it, in order.
+SEGMENT_SEPARATORS = {"commit": " ", "cpu": " + "}
 
 FIELDS = ("algo", "seed", "step", "mean_return", "std_return", "returns", "commit")
 SUFFIX = "_evaluations.csv"

@@ -234,8 +234,8 @@ def runs_table(env: str, records: Iterable[evaluations.RunRecord]) -> str:
     for (algo, steps), runs in sorted(groups.items()):
         done = [str(r.seed) for r in runs if r.status == "finished"]
         other = [f"{r.seed} ({r.status})" for r in runs if r.status != "finished"]
-        cpus = ", ".join(sorted({r.cpu for r in runs}))
-        commits = ", ".join(sorted({r.commit for r in runs}))
+        cpus = ", ".join(sorted({cpu for r in runs for cpu in r.cpu.split(evaluations.SEGMENT_SEPARATORS["cpu"])}))
+        commits = ", ".join(sorted({c for r in runs for c in r.commit.split(evaluations.SEGMENT_SEPARATORS["commit"])}))
         hours = sum(r.wall_h for r in runs)
         lines.append(
             f"| {algo} | {steps:,} | {' '.join(done) or '-'} | {', '.join(other) or '-'} | {hours:.1f} | {cpus} "
