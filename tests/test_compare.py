@@ -364,6 +364,11 @@ def test_cli_compare_runs_and_plot(write_spec, tmp_path):
 
 def test_ray_local_instance(write_spec, tmp_path):
     ray = pytest.importorskip("ray")
+    from bsn.training.runtime import busy_cores, usable_cores
+
+    # Ray starts its workers at nice 15: with no core free they barely run (13 minutes, then killed)
+    if busy_cores() > usable_cores() - 0.5:
+        pytest.skip("other processes keep every core busy, and Ray's niced workers would hang here")
     spec = write_spec(TINY)
     try:
         outcomes = compare(
