@@ -96,6 +96,16 @@ def test_compare_runs_skips_and_resumes(write_spec, tmp_path, monkeypatch):
     assert versions["commit"] == "ccccccc" and versions["cpu"] == "CPU C"
 
 
+def test_a_resumed_runs_record_keeps_its_segments_in_order():
+    from bsn.study.compare import _with_earlier_segments as joined
+
+    now = {"commit": "aaaaaaa", "cpu": "CPU A", "torch": "2.13.0"}
+    assert joined(now, {"commit": "aaaaaaa", "cpu": "CPU A"}) == now  # resumed where it ran: no repeat
+    back = joined(now, {"commit": "aaaaaaa bbbbbbb", "cpu": "CPU A + CPU B"})
+    assert back["commit"] == "aaaaaaa bbbbbbb aaaaaaa" and back["cpu"] == "CPU A + CPU B + CPU A"
+    assert joined(now, {})["commit"] == "unknown aaaaaaa"  # a record from before commits were kept
+
+
 def test_a_study_continued_elsewhere_skips_the_runs_committed_and_reruns_a_changed_spec(write_spec, tmp_path):
     from bsn.study.evaluations import committed_runs, export, export_runs, read_runs
 
@@ -364,11 +374,15 @@ def test_cli_compare_runs_and_plot(write_spec, tmp_path):
 
 def test_ray_local_instance(write_spec, tmp_path):
     ray = pytest.importorskip("ray")
-    from bsn.training.runtime import busy_cores, usable_cores
+    import os
 
-    # Ray starts its workers at nice 15: with no core free they barely run (13 minutes, then killed)
-    if busy_cores() > usable_cores() - 0.5:
-        pytest.skip("other processes keep every core busy, and Ray's niced workers would hang here")
+    from bsn.training.runtime import busy_cores
+
+    # Ray starts its workers at nice 15: with no core free they barely run (13 minutes, then killed).
+    # busy_cores counts the load on the cores this process may run on, so compare with those.
+    cores, busy = len(os.sched_getaffinity(0)), busy_cores()
+    if cores - busy < 0.5:
+        pytest.skip(f"other processes keep {busy:.1f} of {cores} cores busy; Ray's niced workers would hang here")
     spec = write_spec(TINY)
     try:
         outcomes = compare(

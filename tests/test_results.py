@@ -123,3 +123,21 @@ def test_a_run_resumed_adds_its_time_and_a_rerun_of_another_spec_takes_its_hash(
     db.upsert_run("E/a/seed0/10", spec_hash="new", **args)  # the spec changed: a new run under the key
     row = db.run("E/a/seed0/10")
     assert row["spec_hash"] == "new" and row["wall_s"] is None and row["status"] == "running"
+
+
+def test_a_csv_log_truncated_keeps_its_header_and_the_rows_up_to_the_step(tmp_path):
+    from bsn.runs.run_dir import CsvLog, read_csv
+
+    log = CsvLog(tmp_path / "evaluations.csv")
+    log.truncate_after(0)  # no file yet: nothing happens
+    assert not log.path.exists()
+    log.write({"step": 100, "mean": 1.0})
+    log.write({"step": 200, "mean": 2.0})
+    CsvLog(log.path).truncate_after(150)  # a resumed run's log, opened from the file
+    assert read_csv(log.path) == [{"step": "100", "mean": "1.0"}]
+    CsvLog(log.path).truncate_after(50)  # every row goes; the header stays, so rows can follow
+    CsvLog(log.path).truncate_after(10)  # a header alone (a stop between a first row's two writes)
+    again = CsvLog(log.path)
+    again.write({"step": 100, "mean": 3.0})
+    assert read_csv(log.path) == [{"step": "100", "mean": "3.0"}]
+    assert not (tmp_path / "evaluations.csv.tmp").exists()  # replaced whole, nothing left beside it

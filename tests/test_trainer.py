@@ -105,6 +105,14 @@ def test_interrupted_and_resumed_equals_straight_through(write_spec, tmp_path, m
     assert read_csv(straight.run_dir / "evaluations.csv") == read_csv(resumed.run_dir / "evaluations.csv")
 
 
+def tensorboard_steps(run_dir) -> dict[str, list[int]]:
+    """Every scalar tag's steps as TensorBoard shows them (a resumed run's purge applied)."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = EventAccumulator(str(run_dir / "tb"), purge_orphaned_data=True).Reload()
+    return {tag: [e.step for e in events.Scalars(tag)] for tag in events.Tags()["scalars"]}
+
+
 @pytest.mark.parametrize(
     "stopped_in, at_step",
     [("the episodes", 200), ("the results store's write", 200), ("the CSV write", 200), ("the episodes", 300)],
@@ -114,38 +122,58 @@ def test_a_stop_during_an_evaluation_is_evaluated_again_on_resume(
 ):
     """A Ctrl-C (or the sweep's signal) lands while step `at_step` is being evaluated: the checkpoint
     is taken at that step, and the resumed run evaluates it (once, with the returns an unstopped run
-    gets) instead of going on without it; training itself is unchanged."""
+    gets) instead of going on without it; training and its logs are unchanged."""
     import bsn.training.trainer as trainer_module
+    from bsn.runs.run_dir import CsvLog
 
     straight = run_tiny(write_spec, tmp_path, "straight")
     recorded = []  # what a results store (bsn compare's) received
     calls = []
 
-    def stop_in_evaluation(real):  # each hook is called once per evaluation (steps 100, 200, 300)
+    def stop_in_evaluation(real, after=False):  # each hook runs once per evaluation (steps 100, 200, 300)
         def wrapper(*args):
             calls.append(1)
-            if len(calls) == at_step // 100:
+            stop = len(calls) == at_step // 100
+            if stop and not after:
                 raise KeyboardInterrupt
-            return real(*args)
+            out = real(*args)
+            if stop:
+                raise KeyboardInterrupt
+            return out
 
         return wrapper
 
-    hooks = {"the episodes": "evaluate", "the CSV write": "evaluation_row"}
-    if stopped_in in hooks:
-        real = getattr(trainer_module, hooks[stopped_in])
-        monkeypatch.setattr(trainer_module, hooks[stopped_in], stop_in_evaluation(real))
+    with monkeypatch.context() as patch:
         on_eval = recorded.append
-    else:
-        on_eval = stop_in_evaluation(recorded.append)
-    interrupted = run_tiny(write_spec, tmp_path, "stopped", on_eval=on_eval)
+        if stopped_in == "the episodes":
+            patch.setattr(trainer_module, "evaluate", stop_in_evaluation(trainer_module.evaluate))
+        elif stopped_in == "the results store's write":
+            on_eval = stop_in_evaluation(recorded.append)
+        else:  # the row is in the CSV, then the stop: the resumed run must not write it twice
+            real_write = CsvLog.write
+            patch.setattr(
+                CsvLog,
+                "write",
+                lambda self, *a, **k: (
+                    stop_in_evaluation(real_write, after=True)(self, *a, **k)
+                    if self.path.name == "evaluations.csv"
+                    else real_write(self, *a, **k)
+                ),
+            )
+        interrupted = run_tiny(write_spec, tmp_path, "stopped", on_eval=on_eval)
     assert interrupted.status == "interrupted" and interrupted.step == at_step
     assert [e["step"] for e in interrupted.evaluations] == list(range(100, at_step, 100))
-    monkeypatch.undo()
     resumed = resume(interrupted.run_dir, progress=False, log=lambda *_: None, on_eval=recorded.append)
     assert resumed.status == "finished" and [e["step"] for e in resumed.evaluations] == [100, 200, 300]
     assert read_csv(straight.run_dir / "evaluations.csv") == read_csv(resumed.run_dir / "evaluations.csv")
     assert rows_without_time(straight.run_dir / "metrics.csv") == rows_without_time(resumed.run_dir / "metrics.csv")
-    assert sorted({e["step"] for e in recorded}) == [100, 200, 300]
+    assert tensorboard_steps(straight.run_dir) == tensorboard_steps(resumed.run_dir)
+    # The results store heard of the stopped step again only where it had heard of it before the
+    # stop, with the same record (so it keeps records by step).
+    heard_twice = stopped_in == "the CSV write"
+    assert sorted(e["step"] for e in recorded) == sorted([100, 200, 300] + [at_step] * heard_twice)
+    straight_returns = {int(r["step"]): r["returns"] for r in read_csv(straight.run_dir / "evaluations.csv")}
+    assert all(" ".join(f"{x:.3f}" for x in e["returns"]) == straight_returns[e["step"]] for e in recorded)
 
 
 @pytest.mark.parametrize("stop_at, status", [(130, "interrupted"), (None, "finished")], ids=["stopped", "at the end"])

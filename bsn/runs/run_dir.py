@@ -176,10 +176,13 @@ class CsvLog:
         if not self.path.exists():
             return
         rows = read_csv(self.path)
+        fields = self.fields or (list(rows[0]) if rows else None)
+        if fields is None:  # an empty file: nothing to drop, and no header to keep
+            return
         kept = [r for r in rows if int(float(r["step"])) <= step]
         partial = self.path.with_name(self.path.name + ".tmp")  # replaced whole: a stop here loses no row
         with open(partial, "w", newline="") as f:
-            writer = csv.DictWriter(f, self.fields or list(rows[0]) if rows else [])
+            writer = csv.DictWriter(f, fields)
             writer.writeheader()
             writer.writerows(kept)
         os.replace(partial, self.path)

@@ -17,7 +17,7 @@ import os
 import threading
 import time
 from collections.abc import Callable
-from contextlib import contextmanager
+from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -253,10 +253,8 @@ def _run_job(job: dict) -> dict:
 
             overrides = {"eval_every": job["eval_every"], "eval_episodes": job["eval_episodes"]}
             overrides |= job.get("train_overrides", {})
-            files = RunDir(run_dir)
-            checkpoints = files.checkpoints()
-            if files.exists() and checkpoints:
-                step = checkpoint.step_of(checkpoints[-1])
+            if _resumable(job):
+                step = checkpoint.step_of(RunDir(run_dir).checkpoints()[-1])
                 db.clear_evals_after(run_id, step)
                 result = resume(run_dir, progress=False, log=lambda *_: None, on_eval=record, should_stop=_stop_asked)
             else:
@@ -310,7 +308,8 @@ def _run_job(job: dict) -> dict:
 def _resumable(job: dict) -> bool:
     """Does the job's run directory hold a checkpoint to go on from?"""
     if job["sb3"] is None:
-        return bool(RunDir(job["run_dir"]).checkpoints())
+        files = RunDir(job["run_dir"])
+        return files.exists() and bool(files.checkpoints())
     from bsn.study.baselines import latest_checkpoint
 
     return latest_checkpoint(Path(job["run_dir"])) is not None
@@ -320,9 +319,10 @@ def _with_earlier_segments(versions: dict, before: dict) -> dict:
     """This segment's versions, with the commits and CPUs of the segments before it kept in front."""
     joined = dict(versions)
     for field, sep in SEGMENT_SEPARATORS.items():
-        segments = [v for v in str(before.get(field, "")).split(sep) if v]
-        if str(versions.get(field, "unknown")) not in segments:
-            segments.append(str(versions.get(field, "unknown")))
+        segments = [v for v in str(before.get(field) or "unknown").split(sep) if v]
+        now = str(versions.get(field) or "unknown")
+        if segments[-1] != now:  # A, B, A stays in order: "A B A"
+            segments.append(now)
         joined[field] = sep.join(segments)
     return joined
 
@@ -546,14 +546,16 @@ def _run_in_pool(jobs: list[dict], workers: int, outcomes: list[dict], log) -> N
             if outcomes[-1]["status"] in ("interrupted", "not started"):  # a worker was signalled alone
                 raise KeyboardInterrupt
     except KeyboardInterrupt:
-        # From here until the workers have saved and recorded their runs (and the workspace lock
-        # goes), further signals would only cut that short: ignored, and the workers told first.
-        previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in (signal.SIGINT, signal.SIGTERM)}
-        stop_flag.value = 1
-        log("stopping: the runs under way save a checkpoint (rerun the same command to resume them)")
-        for child in multiprocessing.active_children():  # a SIGTERM reached only this process
-            os.kill(child.pid, signal.SIGINT)
+        stop_flag.value = 1  # the workers first: nothing below can keep them from learning of the stop
+        # Until they have saved and recorded their runs (and the workspace lock goes), further
+        # signals would only cut that short: ignored (signal handlers belong to the main thread).
+        ignored = (signal.SIGINT, signal.SIGTERM) if threading.current_thread() is threading.main_thread() else ()
+        previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in ignored}
         try:
+            log("stopping: the runs under way save a checkpoint (rerun the same command to resume them)")
+            for child in multiprocessing.active_children():  # a SIGTERM reached only this process
+                with suppress(ProcessLookupError):  # it exited meanwhile
+                    os.kill(child.pid, signal.SIGINT)
             pool.shutdown(wait=True, cancel_futures=True)
         finally:
             for sig, handler in previous.items():

@@ -94,6 +94,7 @@ class Trainer:
         self.metrics = CsvLog(self.files.metrics_file)
         self.eval_log = CsvLog(self.files.evaluations_file)
         self._tb = None
+        self._tb_purge_step: int | None = None  # a resumed run drops the events logged after its checkpoint
         self.on_eval: Callable[[dict], None] | None = None  # e.g. bsn compare's results store
         # asked before every step; True stops the run as Ctrl-C does (a stop signal whose
         # KeyboardInterrupt landed somewhere that swallowed it, e.g. inside torch's compiler)
@@ -137,12 +138,12 @@ class Trainer:
                     bar.update(step, self.evaluations[-1]["mean"] if self.evaluations else None)
         except KeyboardInterrupt:
             status = "interrupted"
-            log(f"interrupted at step {self.step}; saving a checkpoint")
         try:
+            if status == "interrupted":
+                log(f"interrupted at step {self.step}; saving a checkpoint")
             self.save_checkpoint()
-        except KeyboardInterrupt:  # a stop that landed in this save (a second Ctrl-C): save again
-            if self.step < self.total_steps:
-                status = "interrupted"
+        except KeyboardInterrupt:  # a second stop landed in that save: it is redone, not lost
+            log(f"stopped again while saving; saving the checkpoint at step {self.step} again")
             self.save_checkpoint()
         self._finish()
         return TrainResult(self.run_dir, self.step, status, list(self.evaluations))
@@ -256,7 +257,7 @@ class Trainer:
         if self._tb is None:
             from torch.utils.tensorboard import SummaryWriter
 
-            self._tb = SummaryWriter(str(self.run_dir / "tb"), purge_step=self.step or None)
+            self._tb = SummaryWriter(str(self.run_dir / "tb"), purge_step=self._tb_purge_step)
         return self._tb
 
     def _finish(self) -> None:
@@ -293,6 +294,7 @@ class Trainer:
         return path
 
     def load_checkpoint(self, state: dict) -> None:
+        self._tb_purge_step = int(state["step"]) + 1  # what was logged at the checkpoint's step stays
         self.agent.load_training_state(state["agent"])
         self.buffer.load_state_dict(state["buffer"])
         torch.set_rng_state(state["torch_rng"])
@@ -337,7 +339,9 @@ def train(
 ) -> TrainResult:
     """Train a spec with BSAC and return the run. `spec` may be a Spec or a path to one.
 
-    `on_eval(record)` is called after every evaluation with {"step", "mean", "std", "returns"};
+    `on_eval(record)` is called after every evaluation with {"step", "mean", "std", "returns"} (a
+    stop between it and the evaluations CSV makes the resumed run evaluate that step again and
+    call it once more with the same record: keep records by step);
     `should_stop()` before every step: True interrupts the run (checkpoint, status "interrupted")."""
     spec_text = None
     if not isinstance(spec, Spec):
