@@ -54,26 +54,28 @@ def node_reference(actor: FactorizedActor, name: str):
     return forward
 
 
-def loop_forward(actor: FactorizedActor, obs, pre_tanh=None):
-    """Per-node loop in topological order: deterministic actions, or log-probs of given pre-tanh values."""
-    graph = actor.graph
+def loop_forward(actor: FactorizedActor, obs, noise=None):
+    """Per-node loop in topological order: deterministic actions, or with `noise` [B, A] the sample
+    mean + std * noise and each node's log-prob, by torch.distributions' change of variables in float64."""
     context = actor._context(obs)
-    actions = torch.zeros(obs.shape[0], graph.action_dim)
+    actions = torch.zeros(obs.shape[0], actor.graph.action_dim)
     node_lp = {}
-    for name in graph.order:
-        node = graph.node(name)
-        cond_idx = [i for p in graph.conditioning_inputs(name) for i in graph.node(p).action_indices]
+    for name in actor.graph.order:
+        node = actor.graph.node(name)
+        cond_idx = [i for p in actor.graph.conditioning_inputs(name) for i in actor.graph.node(p).action_indices]
         mean, log_std = node_reference(actor, name)(context, actions[:, cond_idx])
         idx = list(node.action_indices)
-        pre = mean if pre_tanh is None else pre_tanh[:, idx]
-        actions[:, idx] = torch.tanh(pre)
-        if pre_tanh is not None:
-            # Textbook change of variables with torch.distributions, in env units.
-            dist = TransformedDistribution(
-                Normal(mean, log_std.exp()),
-                [TanhTransform(), AffineTransform(actor.centre[idx], actor.half_range[idx])],
-            )
-            node_lp[name] = dist.log_prob(actor.to_env(actions)[:, idx]).sum(-1)
+        if noise is None:
+            actions[:, idx] = torch.tanh(mean)
+            continue
+        mean, std = mean.double(), log_std.double().exp()
+        pre = mean + std * noise[:, idx].double()
+        actions[:, idx] = torch.tanh(pre).float()
+        # Cached transforms: log_prob inverts the sample it made instead of calling atanh near +-1.
+        squash = TanhTransform(cache_size=1)
+        scale = AffineTransform(actor.centre[idx].double(), actor.half_range[idx].double(), cache_size=1)
+        dist = TransformedDistribution(Normal(mean, std), [squash, scale])
+        node_lp[name] = dist.log_prob(scale(squash(pre))).sum(-1)
     return actions, node_lp
 
 
@@ -112,15 +114,14 @@ def test_mixed_layer_sizes_and_ancestor_conditioning():
 def test_joint_log_prob_is_the_sum_of_node_log_probs_and_matches_a_hand_computation(walker_actor):
     torch.manual_seed(3)
     obs = torch.randn(64, 17)
-    out = walker_actor(obs)
+    noise = torch.randn(64, walker_actor.graph.action_dim)
+    out = walker_actor(obs, noise=noise)
     assert torch.allclose(out.log_prob, out.node_log_prob.sum(0), atol=1e-5)
     with torch.no_grad():
-        pre = torch.atanh(out.action.clamp(-1 + 1e-6, 1 - 1e-6)).double().float()
-        _, ref = loop_forward(walker_actor, obs, pre_tanh=pre)
-    # A clamped std of 1e-6 magnifies the float error of atanh(tanh(pre)) in (pre - mean) / std: relative tolerance.
-    rtol = 1e-3 if walker_actor.std == "clamped" else 0.0
+        actions, ref = loop_forward(walker_actor, obs, noise=noise)
+    assert torch.allclose(out.action, walker_actor.to_env(actions), atol=1e-5)
     for row, name in enumerate(walker_actor.graph.order):
-        assert torch.allclose(out.node_log_prob[row], ref[name], atol=2e-3, rtol=rtol), name
+        assert torch.allclose(out.node_log_prob[row].double(), ref[name], atol=1e-4, rtol=1e-5), name
 
 
 def test_gradients_reach_a_parent_through_its_child():
