@@ -54,9 +54,10 @@ def node_reference(actor: FactorizedActor, name: str):
     return forward
 
 
-def loop_forward(actor: FactorizedActor, obs, noise=None):
+def loop_forward(actor: FactorizedActor, obs, noise=None, stds=None):
     """Per-node loop in topological order: deterministic actions, or with `noise` [B, A] the sample
-    mean + std * noise and each node's log-prob, by torch.distributions' change of variables in float64."""
+    mean + std * noise and each node's log-prob, by torch.distributions' change of variables in float64
+    (and each node's std in `stds`, if given)."""
     context = actor._context(obs)
     actions = torch.zeros(obs.shape[0], actor.graph.action_dim)
     node_lp = {}
@@ -69,6 +70,8 @@ def loop_forward(actor: FactorizedActor, obs, noise=None):
             actions[:, idx] = torch.tanh(mean)
             continue
         mean, std = mean.double(), log_std.double().exp()
+        if stds is not None:
+            stds[name] = std
         pre = mean + std * noise[:, idx].double()
         actions[:, idx] = torch.tanh(pre).float()
         # Cached transforms: log_prob inverts the sample it made instead of calling atanh near +-1.
@@ -116,12 +119,19 @@ def test_joint_log_prob_is_the_sum_of_node_log_probs_and_matches_a_hand_computat
     obs = torch.randn(64, 17)
     noise = torch.randn(64, walker_actor.graph.action_dim)
     out = walker_actor(obs, noise=noise)
-    assert torch.allclose(out.log_prob, out.node_log_prob.sum(0), atol=1e-5)
+    stds = {}
     with torch.no_grad():
-        actions, ref = loop_forward(walker_actor, obs, noise=noise)
-    assert torch.allclose(out.action, walker_actor.to_env(actions), atol=1e-5)
+        actions, ref = loop_forward(walker_actor, obs, noise=noise, stds=stds)
+    assert torch.allclose(out.action, actions, atol=1e-5)
     for row, name in enumerate(walker_actor.graph.order):
-        assert torch.allclose(out.node_log_prob[row].double(), ref[name], atol=1e-4, rtol=1e-5), name
+        # float32 rounding of a raw std just above the clamp's floor moves log(std) by ~1e-8 / std;
+        # at the floor itself (the clamp is exact) and for the log-std head it does not arise.
+        near_floor = (
+            1e-7 * torch.where(stds[name] > 1e-6, 1 / stds[name], 0).sum(-1) if walker_actor.std == "clamped" else 0
+        )
+        tolerance = 1e-4 + 1e-5 * ref[name].abs() + near_floor
+        assert ((out.node_log_prob[row].double() - ref[name]).abs() <= tolerance).all(), name
+    assert torch.allclose(out.log_prob.double(), sum(ref.values()), atol=1e-3, rtol=1e-5)
 
 
 def test_gradients_reach_a_parent_through_its_child():

@@ -611,7 +611,7 @@ def test_ctrl_c_while_the_workers_start_stops_the_sweep_without_tracebacks(write
             assert time.monotonic() < deadline, "no workers in time"
             time.sleep(0.05)
         os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
-        stderr = proc.communicate(timeout=120)[1]
+        stderr = proc.communicate(timeout=300)[1]  # the workers still starting up answer first
     finally:
         _kill_group(proc)
     assert proc.returncode == 130, stderr

@@ -106,11 +106,12 @@ def test_interrupted_and_resumed_equals_straight_through(write_spec, tmp_path, m
 
 
 def tensorboard_steps(run_dir) -> dict[str, list[int]]:
-    """Every scalar tag's steps as TensorBoard shows them (a resumed run's purge applied)."""
+    """Every scalar tag's steps as TensorBoard shows them (a resumed run's purge applied), sorted:
+    event files are read in name order, which two writers opened in the same second can invert."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     events = EventAccumulator(str(run_dir / "tb"), purge_orphaned_data=True).Reload()
-    return {tag: [e.step for e in events.Scalars(tag)] for tag in events.Tags()["scalars"]}
+    return {tag: sorted(e.step for e in events.Scalars(tag)) for tag in events.Tags()["scalars"]}
 
 
 @pytest.mark.parametrize(
