@@ -148,6 +148,8 @@ _running = False
 # read without a lock: a signal landing mid-read cannot leave it in a wrong state, as it can a
 # multiprocessing Event's semaphore.
 _stop_flag = None
+# Seconds a stopping sweep gives its workers to see the flag before it signals them.
+STOP_GRACE_S = 5.0
 
 
 def _on_stop_signal(signum, frame) -> None:
@@ -532,11 +534,12 @@ def _run_in_pool(jobs: list[dict], workers: int, outcomes: list[dict], log) -> N
     interrupted, and KeyboardInterrupt goes on up once they have."""
     import multiprocessing
     import signal
-    from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures import ProcessPoolExecutor, as_completed, wait
 
     context = multiprocessing.get_context("spawn")
     stop_flag = context.RawValue("b", 0)
     pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init, initargs=(stop_flag,))
+    futures = []
     try:
         with _ctrl_c_ignored_by_new_processes():  # the pool starts its workers as jobs are submitted
             futures = [pool.submit(run_job, job) for job in jobs]
@@ -553,6 +556,10 @@ def _run_in_pool(jobs: list[dict], workers: int, outcomes: list[dict], log) -> N
         previous = {sig: signal.signal(sig, signal.SIG_IGN) for sig in ignored}
         try:
             log("stopping: the runs under way save a checkpoint (rerun the same command to resume them)")
+            # A run reads the flag before every step, so it stops between two steps; the signal is
+            # for one that has not stopped within the grace period (in an evaluation, a compile):
+            # sent at once, it would mostly land inside a step and checkpoint half of it.
+            wait(futures, timeout=STOP_GRACE_S)
             for child in multiprocessing.active_children():  # a SIGTERM reached only this process
                 with suppress(ProcessLookupError):  # it exited meanwhile
                     os.kill(child.pid, signal.SIGINT)
