@@ -610,6 +610,10 @@ def test_ctrl_c_while_the_workers_start_stops_the_sweep_without_tracebacks(write
             assert proc.poll() is None, f"exited {proc.returncode} before starting its workers"
             assert time.monotonic() < deadline, "no workers in time"
             time.sleep(0.05)
+        # The sweep ignores Ctrl-C for the milliseconds it spends starting the workers (so that they
+        # inherit the ignore); one landing there is lost (a known gap). Wait past that window: the
+        # workers' torch import, the case under test, takes seconds.
+        time.sleep(0.5)
         os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
         stderr = proc.communicate(timeout=300)[1]  # the workers still starting up answer first
     finally:
