@@ -19,7 +19,7 @@ SELECTED = {  # module -> the functions or classes (qualified names) to mutate; 
     "bsn/training/losses.py": None,
     "bsn/policy/critics.py": None,
     "bsn/policy/actor.py": None,
-    "bsn/training/update.py": ["sac_update", "EagerSteps", "FunctionalSteps"],
+    "bsn/training/update.py": ["actor_critic_update", "EagerSteps", "FunctionalSteps"],
     "bsn/training/adam.py": ["adam_", "fused_adam_"],
     "bsn/training/agent.py": ["BSACAgent.__init__", "BSACAgent.alpha", "BSACAgent.update_targets", "BSACAgent.update"],
     "bsn/training/trainer.py": ["Trainer._env_step", "Trainer._learning"],

@@ -13,6 +13,7 @@ EXTRAS = {
     "imageio": "video",
     "imageio_ffmpeg": "video",
     "stable_baselines3": "baselines",
+    "sb3_contrib": "baselines",
     "ray": "ray",
 }
 

@@ -21,7 +21,7 @@ if ! $PY -c "import torch" >/dev/null 2>&1; then
   echo "setup: installing torch 2.13.0 (CPU)" >&2
   $PY -m pip install -q torch==2.13.0 2>&1 | grep -v "^WARNING: Location" || true
 fi
-if ! $PY -c "import bsn, bsn_cli, pytest, stable_baselines3, onnxruntime, imageio_ffmpeg" >/dev/null 2>&1; then
+if ! $PY -c "import bsn, bsn_cli, pytest, stable_baselines3, sb3_contrib, onnxruntime, imageio_ffmpeg" >/dev/null 2>&1; then
   echo "setup: installing bsn and its test extras" >&2
   $PY -m pip install -q -e '.[test]' 2>&1 | grep -v "^WARNING: Location" || true
 fi

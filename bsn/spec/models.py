@@ -140,6 +140,43 @@ TRAIN_PRESETS: dict[str, dict[str, Any]] = {
 }
 
 
+# Values each algorithm gives to train fields that the spec leaves out (a preset's come first).
+# CrossQ (Bhatt et al., ICLR 2024): lr 1e-3 and Adam beta1 0.5 for every optimiser, the actor and
+# temperature stepped every third critic step; the critic width is bsn's CPU choice (README: CrossQ).
+CROSSQ_CRITIC_WIDTH = 256
+ALGORITHM_DEFAULTS: dict[str, dict[str, Any]] = {
+    "sac": {},
+    "crossq": {
+        "actor_lr": 1e-3,
+        "critic_lr": 1e-3,
+        "alpha_lr": 1e-3,
+        "adam_betas": [0.5, 0.999],
+        "policy_delay": 3,
+        "critic_hidden": [CROSSQ_CRITIC_WIDTH, CROSSQ_CRITIC_WIDTH],
+    },
+}
+
+# Fields added after runs were committed, with the value every run before them had: a run's
+# identity (`TrainConfig.identity`) leaves them out at that value, so its spec hash stays the same.
+_FIELDS_ADDED_LATER: dict[str, Any] = {"algorithm": "sac", "adam_betas": [0.9, 0.999], "policy_delay": 1}
+
+
+class BatchRenormSettings(_Strict):
+    """CrossQ's batch renormalization in the critics (sb3-contrib's BatchRenorm1d defaults)."""
+
+    momentum: float = Field(0.01, gt=0, le=1, description="Rate at which the running statistics follow the batches'.")
+    eps: float = Field(1e-3, gt=0, description="Added to the variance before its square root.")
+    warmup_steps: Annotated[int, Field(ge=0)] = Field(
+        100_000,
+        description="Gradient steps of plain batch normalisation before the running statistics correct the batch's.",
+    )
+    r_max: float = Field(3.0, ge=1, description="Bound of the scale correction r, in [1/r_max, r_max].")
+    d_max: float = Field(5.0, ge=0, description="Bound of the shift correction d, in [-d_max, d_max].")
+
+
+Beta = Annotated[float, Field(ge=0, lt=1)]
+
+
 # Policy defaults a train preset brings (the authors' actor head for `paper`).
 PRESET_POLICY: dict[str, dict[str, Any]] = {"paper": {"std": "clamped"}}
 
@@ -148,6 +185,14 @@ class TrainConfig(_Strict):
     """Trainer hyperparameters. Defaults are modern SAC; `preset: paper` gives the authors'."""
 
     preset: Literal["sac", "paper"] = Field("sac", description="Default values to start from.")
+    algorithm: Literal["sac", "crossq"] = Field(
+        "sac",
+        description="'sac': soft actor-critic with target Q networks. 'crossq': CrossQ (Bhatt et al. 2024): "
+        "batch-renormalised critics, no target networks, one critic pass over (s, a) and (s', a') together, "
+        "the actor and temperature stepped every `policy_delay` critic steps. 'crossq' changes the defaults "
+        "of actor_lr, critic_lr, alpha_lr (1e-3), adam_betas ([0.5, 0.999]), policy_delay (3) and "
+        f"critic_hidden ([{CROSSQ_CRITIC_WIDTH}, {CROSSQ_CRITIC_WIDTH}]); fields you set win.",
+    )
     total_steps: PositiveInt = Field(1_000_000, description="Environment steps to train for.")
     random_steps: Annotated[int, Field(ge=0)] = Field(
         5_000, description="Steps of uniformly random actions before the policy acts."
@@ -163,6 +208,13 @@ class TrainConfig(_Strict):
     critic_lr: float = Field(3e-4, gt=0)
     alpha_lr: float = Field(3e-4, gt=0)
     utd_ratio: PositiveInt = Field(1, description="Gradient updates per environment step.")
+    adam_betas: tuple[Beta, Beta] = Field((0.9, 0.999), description="Adam's (beta1, beta2) for every optimiser.")
+    policy_delay: PositiveInt = Field(
+        1, description="Critic steps per actor and temperature step (the k-th update steps the actor when k % delay == 0)."
+    )
+    batch_renorm: BatchRenormSettings = Field(
+        default_factory=BatchRenormSettings, description="The critics' batch renormalization (algorithm crossq)."
+    )
     precision: Literal["auto", "float32", "bfloat16"] = Field(
         "auto",
         description="Precision of the wide matrix products of the update (layers at least 64 wide on both "
@@ -220,16 +272,33 @@ class TrainConfig(_Strict):
     @classmethod
     def _apply_preset(cls, data: Any) -> Any:
         if isinstance(data, dict):
-            preset = data.get("preset", "sac")
-            if preset in TRAIN_PRESETS:
-                data = {**TRAIN_PRESETS[preset], **data}
+            preset, algorithm = data.get("preset", "sac"), data.get("algorithm", "sac")
+            preset_defaults = TRAIN_PRESETS.get(preset, {}) if isinstance(preset, str) else {}
+            algorithm_defaults = ALGORITHM_DEFAULTS.get(algorithm, {}) if isinstance(algorithm, str) else {}
+            data = {**preset_defaults, **algorithm_defaults, **data}
         return data
 
     @model_validator(mode="after")
     def _check(self) -> TrainConfig:
         if self.learning_starts < self.batch_size and self.learning_starts > 0:
             raise ValueError("learning_starts must be at least batch_size")
+        if self.algorithm == "crossq":
+            if self.preset == "paper" or self.value_network:
+                raise ValueError("algorithm crossq has no V network: it cannot take preset paper or value_network")
+            if self.update_order != "critics_first":
+                raise ValueError("algorithm crossq steps the critics first: update_order must be critics_first")
         return self
+
+    def identity(self) -> dict[str, Any]:
+        """The fields that make two runs the same run (`bsn compare`'s spec hash): all but the device,
+        and the fields added since runs were committed while they hold the value those runs had."""
+        fields = self.model_dump(mode="json", exclude={"device"})
+        for name, old in _FIELDS_ADDED_LATER.items():
+            if fields[name] == old:
+                del fields[name]
+        if self.algorithm == "sac":
+            del fields["batch_renorm"]  # SAC's critics have none
+        return fields
 
 
 class Spec(_Strict):

@@ -21,12 +21,21 @@ from pathlib import Path
 import numpy as np
 
 from bsn.runs.run_dir import EVALUATIONS, CsvLog
+from bsn.spec.models import CROSSQ_CRITIC_WIDTH
 from bsn.training.evaluation import evaluate, evaluation_record, evaluation_row
 
 # rl-baselines3-zoo hyperparams/*.yml, MuJoCo entries (Hopper/Walker2d/Humanoid share them;
-# PPO's are its tuned Hopper values). Anything not listed is the SB3 default.
+# PPO's are its tuned Hopper values). Anything not listed is the SB3 default. CrossQ (sb3-contrib):
+# the zoo's learning_starts 5,000 and 256-wide actor, but critics of bsn's default CrossQ width instead
+# of the zoo's 2,048, so that `sb3-crossq` against bsn's `crossq` compares implementations, not sizes
+# (sb3-contrib's own defaults are what the zoo keeps: lr 1e-3, Adam betas (0.5, 0.999), policy
+# delay 3, batch renorm in actor and critics, momentum 0.01, warm-up 100,000 steps).
 ZOO: dict[str, dict] = {
     "sac": {"learning_starts": 10_000},
+    "crossq": {
+        "learning_starts": 5_000,
+        "policy_kwargs": {"net_arch": {"pi": [256, 256], "qf": [CROSSQ_CRITIC_WIDTH, CROSSQ_CRITIC_WIDTH]}},
+    },
     "td3": {"learning_starts": 10_000, "action_noise_std": 0.1},
     "ddpg": {"learning_starts": 10_000, "action_noise_std": 0.1},
     "ppo": {
@@ -59,6 +68,11 @@ def _sb3_class(algo: str):
     from bsn.extras import require
 
     require("stable_baselines3", purpose=f"the sb3-{algo} baseline")
+    if algo == "crossq":
+        require("sb3_contrib", purpose="the sb3-crossq baseline")
+        from sb3_contrib import CrossQ
+
+        return CrossQ
     import stable_baselines3 as sb3
 
     return {"sac": sb3.SAC, "td3": sb3.TD3, "ddpg": sb3.DDPG, "ppo": sb3.PPO}[algo]

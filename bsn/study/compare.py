@@ -29,7 +29,7 @@ from bsn.study.results import ResultsDB
 from bsn.training.evaluation import EVAL_SEED_OFFSET
 from bsn.training.runtime import cpu_model
 
-SB3_ALGOS = ("sac", "td3", "ddpg", "ppo")
+SB3_ALGOS = ("sac", "td3", "ddpg", "ppo", "crossq")
 
 
 class CompareError(ValueError):
@@ -110,7 +110,7 @@ def plan(
             except OverrideError as exc:
                 raise CompareError(str(exc)) from None
             what["spec"] = spec.model_dump(mode="json")
-            what["spec"]["train"].pop("device", None)
+            what["spec"]["train"] = spec.train.identity()
         else:
             what["sb3"] = algo.sb3
         hashes[algo.label] = hashlib.sha1(json.dumps(what, sort_keys=True).encode()).hexdigest()[:12]

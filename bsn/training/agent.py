@@ -14,7 +14,7 @@ from torch import nn
 
 from bsn.graph.strategy import StrategyGraph
 from bsn.policy.actor import FactorizedActor, build_actor
-from bsn.policy.critics import QEnsemble, ValueNet
+from bsn.policy.critics import QEnsemble, RenormQEnsemble, ValueNet
 from bsn.policy.networks import EnsembleMLP
 from bsn.spec.models import PolicySettings, TrainConfig
 from bsn.training import runtime as runtimes
@@ -23,9 +23,9 @@ from bsn.training.adam import adam_lists
 from bsn.training.buffer import Batch
 
 
-def _adam(params, lr: float) -> torch.optim.Adam:
+def _adam(params, lr: float, betas: tuple[float, float]) -> torch.optim.Adam:
     """torch's Adam with the fused kernel (its state layout is what bsn's Adam steps read)."""
-    return torch.optim.Adam(list(params), lr=lr, fused=True)
+    return torch.optim.Adam(list(params), lr=lr, betas=betas, fused=True)
 
 
 def _merge_alpha_optimizer(actor_opt: dict, alpha_opt: dict) -> dict:
@@ -54,8 +54,13 @@ class BSACAgent(nn.Module):
         self.cfg = cfg
         self.runtime = runtime or runtimes.for_config(cfg)
         self.actor: FactorizedActor = build_actor(graph, obs_dim, policy)
-        self.critic = QEnsemble(obs_dim, graph.action_dim, tuple(cfg.critic_hidden))
-        self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
+        if cfg.algorithm == "crossq":  # batch-renormalised critics and no target networks
+            renorm = cfg.batch_renorm.model_dump()
+            self.critic = RenormQEnsemble(obs_dim, graph.action_dim, tuple(cfg.critic_hidden), renorm)
+            self.critic_target = None
+        else:
+            self.critic = QEnsemble(obs_dim, graph.action_dim, tuple(cfg.critic_hidden))
+            self.critic_target = copy.deepcopy(self.critic).requires_grad_(False)
         if cfg.value_network:
             self.value = ValueNet(obs_dim, tuple(cfg.critic_hidden))
             self.value_target = copy.deepcopy(self.value).requires_grad_(False)
@@ -75,16 +80,21 @@ class BSACAgent(nn.Module):
         groups = [{"params": list(self.actor.parameters()), "lr": cfg.actor_lr}]
         if self.tunes_alpha:
             groups.append({"params": [self.log_alpha], "lr": cfg.alpha_lr})
-        self.actor_opt = _adam(groups, cfg.actor_lr)
+        betas = tuple(cfg.adam_betas)
+        self.actor_opt = _adam(groups, cfg.actor_lr, betas)
         critic_params = list(self.critic.parameters()) + (list(self.value.parameters()) if self.value else [])
-        self.critic_opt = _adam(critic_params, cfg.critic_lr)
+        self.critic_opt = _adam(critic_params, cfg.critic_lr, betas)
+        # Updates done (the policy delay counts them; checkpoints keep it), and the last actor step's
+        # result, which the metrics of an update without one report.
+        self.updates = 0
+        self._last_actor_step: updates.UpdateResult | None = None
         self._eager_steps = updates.EagerSteps(self)
         # set when torch.compile failed at the first update (the update then runs eagerly)
         self.compile_error: str | None = None
         self._compiled = False
         if self.runtime.precision == "bfloat16":
             for module in self.modules():
-                if isinstance(module, EnsembleMLP):
+                if isinstance(module, (EnsembleMLP, RenormQEnsemble)):
                     module.compute_dtype = torch.bfloat16
 
     @property
@@ -96,13 +106,15 @@ class BSACAgent(nn.Module):
         return self.log_alpha.device
 
     def update_targets(self) -> None:
-        """Polyak averaging of the target networks (call under no_grad)."""
+        """Polyak averaging of the target networks (call under no_grad); CrossQ has none."""
+        if self.critic_target is None and self.value is None:
+            return
         if self.value is None:
             torch._foreach_lerp_(list(self.critic_target.parameters()), list(self.critic.parameters()), self.cfg.tau)
         else:
             torch._foreach_lerp_(list(self.value_target.parameters()), list(self.value.parameters()), self.cfg.tau)
 
-    def _compiled_update(self, batch: Batch, alpha: torch.Tensor) -> updates.UpdateResult | None:
+    def _compiled_update(self, batch: Batch, alpha: torch.Tensor, actor_due: bool) -> updates.UpdateResult | None:
         """The update as one compiled graph, or None when the compiler failed (then: eager from now on)."""
         critic_groups, actor_groups = adam_lists(self.critic_opt), adam_lists(self.actor_opt)
         device = self.runtime.device
@@ -115,7 +127,7 @@ class BSACAgent(nn.Module):
             # Gradients come from torch.func inside; outside, no_grad makes it an inference graph
             # (no autograd graph around it, nothing saved for a backward that never runs).
             with torch.no_grad():
-                result, _ = updates.compiled(device)(self, batch, alpha, critic_groups, actor_groups)
+                result, _ = updates.compiled(device)(self, batch, alpha, critic_groups, actor_groups, actor_due)
         except torch._dynamo.exc.BackendCompilerFailed as err:  # e.g. no C++ compiler: train on eagerly
             if self._compiled:
                 raise  # it compiled and ran before: a real error, not a missing toolchain
@@ -129,17 +141,38 @@ class BSACAgent(nn.Module):
         return result
 
     def update(self, batch: Batch, want_metrics: bool = False) -> tuple[torch.Tensor, dict[str, float]]:
-        """One gradient step on critics, actor and temperature. Returns (a scalar that is finite only if
-        every loss is, the named metrics when `want_metrics`)."""
+        """One gradient step on the critics, and on the actor and temperature when the policy delay says
+        so. Returns (a scalar that is finite only if every loss is, the named metrics when `want_metrics`;
+        an update without an actor step reports the last actor step's actor metrics, NaN before any)."""
         alpha = self.alpha
+        self.updates += 1
+        actor_due = self.updates % self.cfg.policy_delay == 0
         result = None
         if self.runtime.compile and self.compile_error is None:
-            result = self._compiled_update(batch, alpha)
+            result = self._compiled_update(batch, alpha, actor_due)
         if result is None:
-            result = updates.sac_update(self, batch, alpha, self._eager_steps)
+            result = updates.actor_critic_update(self, batch, alpha, self._eager_steps, actor_due)
+        check = result.check()
+        if actor_due:
+            self._last_actor_step = result
         if not want_metrics:
-            return result.check(), {}
-        return result.check(), updates.metrics(result, self.alpha, self.actor.graph.order, self.value is not None)
+            return check, {}
+        if not actor_due:
+            result = self._with_last_actor_step(result)
+        return check, updates.metrics(result, self.alpha, self.actor.graph.order, self.value is not None)
+
+    def _with_last_actor_step(self, result: updates.UpdateResult) -> updates.UpdateResult:
+        last = self._last_actor_step
+        if last is None:
+            nan = result.actor_loss.new_full((), float("nan"))
+            return result._replace(
+                actor_loss=nan,
+                temperature_loss=nan,
+                log_prob=result.log_prob + nan,
+                node_log_prob=result.node_log_prob + nan,
+            )
+        actor_fields = ("actor_loss", "temperature_loss", "log_prob", "node_log_prob")
+        return result._replace(**{name: getattr(last, name) for name in actor_fields})
 
     def metric_names(self) -> list[str]:
         """The names `update(..., want_metrics=True)` returns, in column order."""
@@ -151,6 +184,7 @@ class BSACAgent(nn.Module):
             "modules": self.state_dict(),
             "actor_opt": self.actor_opt.state_dict(),
             "critic_opt": self.critic_opt.state_dict(),
+            "updates": self.updates,
         }
 
     def load_training_state(self, state: dict) -> None:
@@ -160,6 +194,7 @@ class BSACAgent(nn.Module):
             actor_opt = _merge_alpha_optimizer(actor_opt, state["alpha_opt"])
         self.actor_opt.load_state_dict(actor_opt)
         self.critic_opt.load_state_dict(state["critic_opt"])
+        self.updates = int(state.get("updates", 0))  # older checkpoints: SAC, no policy delay to keep
 
     def parameters_finite(self) -> bool:
         return all(bool(torch.isfinite(p).all()) for p in self.parameters())

@@ -40,6 +40,30 @@ def q_target(
         return reward_scale * batch.reward + gamma * (1.0 - batch.done) * soft_v
 
 
+def crossq_critic_loss(
+    critic: nn.Module,
+    batch: Batch,
+    next_pi,
+    alpha: torch.Tensor,
+    gamma: float,
+    reward_scale: float,
+    aggregation: str,
+) -> tuple[torch.Tensor, torch.Tensor, tuple]:
+    """CrossQ: one training-mode pass of the critics over (s, a) and (s', a') stacked, so the batch
+    statistics are those of the mixture; the next-state half, detached, gives the target
+    y = scale*r + gamma*(1-d)*(min_k Q_k(s', a') - E(s')), a' ~ pi(.|s') drawn without gradients
+    (`next_pi`). No target networks. Returns (the twin critics' summed TD loss, q [2, B], the
+    pass's batch statistics for `commit`)."""
+    n = batch.obs.shape[0]
+    joint_obs = torch.cat([batch.obs, batch.next_obs])
+    joint_action = torch.cat([batch.action, next_pi.action.detach()])
+    q_joint, stats = critic(joint_obs, joint_action, train=True)
+    q, q_next = q_joint[:, :n], q_joint[:, n:].detach()
+    soft_v = q_next.min(0).values - entropy_term(next_pi.node_log_prob.detach(), alpha, aggregation)
+    target = reward_scale * batch.reward + gamma * (1.0 - batch.done) * soft_v
+    return ((q - target) ** 2).mean(1).sum(), q, stats
+
+
 def v_target_q_target(batch: Batch, value_target: nn.Module, gamma: float, reward_scale: float) -> torch.Tensor:
     """SAC v1 / the paper: y = scale*r + gamma*(1-d)*V'(s')."""
     with torch.no_grad():

@@ -1,6 +1,6 @@
-"""The SAC / BSAC update, written once: critic step, actor and temperature step, target update.
+"""The SAC / BSAC / CrossQ update, written once: critic step, actor and temperature step, target update.
 
-`sac_update` is the sequence (CleanRL's sac_continuous_action, applied to the BSN's joint policy):
+`actor_critic_update` is the sequence (CleanRL's sac_continuous_action, applied to the BSN's joint policy):
   1. targets without gradients: y = scale*r + gamma*(1-d)*(min_k Q'_k(s', a') - E(s')), or V'(s') for
      the paper's SAC-v1 layout;
   2. one gradient step on the twin critics' TD loss (plus the V loss for the paper preset);
@@ -9,6 +9,11 @@
      (`update_order: actor_first`, the authors' order, swaps 2 and 3: all targets are taken before
      either step, so V, the actor and Q all learn from the networks as they were, as in their code);
   4. Polyak averaging of the target networks.
+`algorithm: crossq` (Bhatt et al. 2024) changes three things: the critics have no target networks and
+take (s, a) and (s', a') in one batch-renormalised training pass whose next-state half, detached, is
+the target (1 and 2 in one); the pass's batch statistics join the running ones after the critic step;
+and the actor and temperature step (3, against the critics in evaluation mode) only on every
+`policy_delay`-th update. There is nothing to average in 4.
 How a gradient step is taken is the only thing that differs between the two forms:
 `EagerSteps` (backward() and torch's fused Adam kernel) and `FunctionalSteps` (torch.func gradients
 and the written-out Adam, so `torch.compile` captures the whole update as one graph, `compiled()`).
@@ -73,28 +78,41 @@ def metrics(result: UpdateResult, alpha: torch.Tensor, tactics: list[str], value
     return values
 
 
-def sac_update(agent, batch, alpha: torch.Tensor, steps) -> UpdateResult:
+def actor_critic_update(agent, batch, alpha: torch.Tensor, steps, actor_due: bool = True) -> UpdateResult:
     """One update of `agent` (a BSACAgent) in place. `alpha` is the temperature before the update,
-    detached; `steps` takes the gradient steps (EagerSteps or FunctionalSteps)."""
+    detached; `steps` takes the gradient steps (EagerSteps or FunctionalSteps); `actor_due`: whether
+    this update also steps the actor and the temperature (every `policy_delay`-th update). Without
+    it, the result's actor fields are zeros (the agent reports its last actor step's instead)."""
     cfg = agent.cfg
+    crossq = cfg.algorithm == "crossq"
     # Every target from the networks as they are before this update.
-    if agent.value is None:
+    v_target = target = next_pi = None
+    if crossq:  # a' ~ pi(.|s'); the target itself comes from the critics' joint pass in their step
+        with torch.no_grad():
+            next_pi = agent.actor(batch.next_obs)
+    elif agent.value is None:
         target = losses.q_target(
             batch, agent.actor, agent.critic_target, alpha, cfg.gamma, cfg.reward_scale, cfg.entropy
         )
-        v_target = None
     else:
         target = losses.v_target_q_target(batch, agent.value_target, cfg.gamma, cfg.reward_scale)
         v_target = losses.value_target(agent.critic, agent.actor, batch.obs, alpha, cfg.entropy)
 
     def critic_objective(critic, value):
-        q_loss, q = losses.critic_loss(critic, batch, target)
+        stats = ()
+        if crossq:
+            q_loss, q, stats = losses.crossq_critic_loss(
+                critic, batch, next_pi, alpha, cfg.gamma, cfg.reward_scale, cfg.entropy
+            )
+        else:
+            q_loss, q = losses.critic_loss(critic, batch, target)
         v_loss = q_loss.new_zeros(())
         if value is not None:
             v_loss = losses.value_regression(value, batch.obs, v_target)
-        return q_loss + v_loss, (q_loss, v_loss, q)
+        return q_loss + v_loss, (q_loss, v_loss, q, stats)
 
     # The actor's gradients flow from every tactic's log-prob, and from Q into parents via children.
+    # CrossQ's critics read their running statistics here (evaluation mode).
     def actor_objective(actor, log_alpha):
         pi = actor(batch.obs)
         q_pi = agent.critic(batch.obs, pi.action).min(0).values
@@ -102,17 +120,29 @@ def sac_update(agent, batch, alpha: torch.Tensor, steps) -> UpdateResult:
         t_loss = a_loss.new_zeros(())
         if log_alpha is not None:  # the temperature's loss reads the log-probs detached
             t_loss = losses.temperature_loss(log_alpha, pi.node_log_prob, agent.target_entropy)
-        return a_loss + t_loss, (a_loss, t_loss, pi)
+        return a_loss + t_loss, (a_loss, t_loss, pi.log_prob, pi.node_log_prob)
+
+    def critic_step():
+        critic_total, (q_loss, v_loss, q, stats) = steps.critic_step(critic_objective)
+        if stats:  # CrossQ: the pass's batch statistics join the running ones after the step
+            agent.critic.commit(stats)
+        return critic_total, q_loss, v_loss, q
+
+    def actor_step():
+        if not actor_due:
+            zero, batch_size = alpha.new_zeros(()), batch.obs.shape[0]
+            return zero, zero, alpha.new_zeros(batch_size), alpha.new_zeros(len(agent.actor.node_action_dims), batch_size)
+        return steps.actor_step(actor_objective)[1]
 
     if cfg.update_order == "critics_first":  # the actor is trained against the updated critics
-        critic_total, (q_loss, v_loss, q) = steps.critic_step(critic_objective)
-        _, (a_loss, t_loss, pi) = steps.actor_step(actor_objective)
+        critic_total, q_loss, v_loss, q = critic_step()
+        a_loss, t_loss, log_prob, node_log_prob = actor_step()
     else:  # "actor_first" (the authors' code): the actor against the critics before their step
-        _, (a_loss, t_loss, pi) = steps.actor_step(actor_objective)
-        critic_total, (q_loss, v_loss, q) = steps.critic_step(critic_objective)
+        a_loss, t_loss, log_prob, node_log_prob = actor_step()
+        critic_total, q_loss, v_loss, q = critic_step()
     with torch.no_grad():
         agent.update_targets()
-    return UpdateResult(critic_total, q_loss, v_loss, q, a_loss, t_loss, pi.log_prob, pi.node_log_prob)
+    return UpdateResult(critic_total, q_loss, v_loss, q, a_loss, t_loss, log_prob, node_log_prob)
 
 
 class EagerSteps:
@@ -175,9 +205,9 @@ class FunctionalSteps:
         n_critic = len(critic_names)
 
         def differentiable(params):
-            def critic(obs, action):  # Q with the weights being differentiated
+            def critic(obs, action, **kwargs):  # Q with the weights being differentiated
                 weights = dict(zip(critic_names, params[:n_critic], strict=True))
-                return functional_call(agent.critic, weights, (obs, action))
+                return functional_call(agent.critic, weights, (obs, action), kwargs)
 
             value = None
             if agent.value is not None:
@@ -211,10 +241,11 @@ class FunctionalSteps:
         return loss, aux
 
 
-def functional_update(agent, batch, alpha: torch.Tensor, critic_groups, actor_groups):
-    """`sac_update` with FunctionalSteps; returns (UpdateResult, Adam's bias-correction scalars)."""
+def functional_update(agent, batch, alpha: torch.Tensor, critic_groups, actor_groups, actor_due: bool = True):
+    """`actor_critic_update` with FunctionalSteps; returns (UpdateResult, Adam's bias-correction scalars).
+    Compiled once per value of `actor_due` (a Python bool: dynamo specialises on it)."""
     steps = FunctionalSteps(agent, critic_groups, actor_groups)
-    result = sac_update(agent, batch, alpha, steps)
+    result = actor_critic_update(agent, batch, alpha, steps, actor_due)
     return result, steps.scalars
 
 
