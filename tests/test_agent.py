@@ -21,6 +21,8 @@ def make_agent(spec_name: str = "hopper_3p", trunk: str = "separate", hidden: in
     spec.train.critic_hidden = [hidden, hidden]
     for key, value in train.items():
         setattr(spec.train, key, value)
+    if spec.train.algorithm == "crossq":  # validated, so the algorithm's defaults (policy delay, betas) apply
+        spec.train = type(spec.train).model_validate({**train, "critic_hidden": [hidden, hidden]})
     torch.manual_seed(0)
     return BSACAgent(bsn.resolve(spec), OBS_DIM, spec.policy, spec.train)
 
@@ -165,7 +167,15 @@ COMPILE_CASES = {
     ),
     # bf16 in the shared encoder's feature layer and the heads reading it
     "walker2d_5p-shared-bf16": ("walker2d_5p", "shared", {"precision": "bfloat16", "hidden": 64}, 2e-2),
+    # CrossQ: batch-renormalised critics (running statistics are buffers the graph updates; the renorm
+    # correction from the second pass on), the policy delay (two graphs: with and without the actor step)
+    "walker2d_5p-crossq": ("walker2d_5p", "separate", {"algorithm": "crossq", "batch_renorm": {"warmup_steps": 1}}, 1e-5),
 }
+
+
+def critic_weight(agent: BSACAgent) -> torch.Tensor:
+    """The critics' first hidden-layer weight, whichever critic class the algorithm uses."""
+    return agent.critic.weights[0] if agent.cfg.algorithm == "crossq" else agent.critic.net.weights[0]
 
 
 @pytest.mark.parametrize("case", COMPILE_CASES)
@@ -179,8 +189,10 @@ def test_compiled_update_equals_eager(case):
     compiled = make_agent(spec_name, trunk, alpha_lr=1e-2, compile=True, **train)
     compiled.load_state_dict(eager.state_dict())
     graphs_before = counters["stats"]["unique_graphs"]
-    for i, batch in enumerate(batches(3, action_dim=action_dim)):
-        if i == 1:  # one parameter restarts its Adam history: its step count differs from its group's
+    crossq = train.get("algorithm") == "crossq"
+    updates, restart = (7, 3) if crossq else (3, 1)  # CrossQ: actor steps at the third and sixth
+    for i, batch in enumerate(batches(updates, action_dim=action_dim)):
+        if i == restart:  # one parameter restarts its Adam history: its step count differs from its group's
             for agent in (eager, compiled):
                 state = agent.actor_opt.state[next(agent.actor.parameters())]
                 for key in ("step", "exp_avg", "exp_avg_sq"):
@@ -195,12 +207,14 @@ def test_compiled_update_equals_eager(case):
     assert compiled.compile_error is None
     for (name, p), q in zip(compiled.named_parameters(), eager.parameters(), strict=True):
         torch.testing.assert_close(p, q, rtol=tol, atol=tol, msg=name)
-    assert not torch.equal(eager.critic.net.weights[0], make_agent(spec_name, trunk, **train).critic.net.weights[0])
+    for (name, b), c in zip(compiled.named_buffers(), eager.buffers(), strict=True):
+        torch.testing.assert_close(b, c, rtol=tol, atol=tol, msg=name)  # CrossQ's running statistics
+    assert not torch.equal(critic_weight(eager), critic_weight(make_agent(spec_name, trunk, **train)))
     # A copy of a compiled agent trains itself, not the original.
     twin, before = copy.deepcopy(compiled), copy.deepcopy(compiled.state_dict())
     twin.update(batches(1, action_dim=action_dim)[0])
     assert all(torch.equal(v, before[k]) for k, v in compiled.state_dict().items())
-    assert not torch.equal(twin.critic.net.weights[0], compiled.critic.net.weights[0])
+    assert not torch.equal(critic_weight(twin), critic_weight(compiled))
 
 
 def test_compiled_and_eager_runs_resume_each_other():

@@ -81,9 +81,13 @@ def test_same_seed_gives_identical_metrics(write_spec, tmp_path):
     assert rows_without_time(a.run_dir / "metrics.csv") != rows_without_time(c.run_dir / "metrics.csv")
 
 
-@pytest.mark.parametrize("compiled", [False, True], ids=["eager", "compiled"])
-def test_interrupted_and_resumed_equals_straight_through(write_spec, tmp_path, monkeypatch, compiled):
-    overrides = ["train.compile=true"] if compiled else []
+@pytest.mark.parametrize(
+    "compiled, algorithm", [(False, "sac"), (True, "sac"), (False, "crossq")], ids=["eager", "compiled", "crossq"]
+)
+def test_interrupted_and_resumed_equals_straight_through(write_spec, tmp_path, monkeypatch, compiled, algorithm):
+    """CrossQ also carries its batch-renorm statistics and the policy-delay counter across the stop
+    (its 120th update, at step 220, is an actor step; a counter restarted at 0 would shift them)."""
+    overrides = (["train.compile=true"] if compiled else []) + [f"train.algorithm={algorithm}"]
     messages = []
     straight = run_tiny(write_spec, tmp_path, "straight", overrides=overrides, log=messages.append)
     assert any("compiling the update" in m for m in messages) == compiled

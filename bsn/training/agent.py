@@ -23,6 +23,10 @@ from bsn.training.adam import adam_lists
 from bsn.training.buffer import Batch
 
 
+# What an update reports of its actor and temperature step.
+ACTOR_FIELDS = ("actor_loss", "temperature_loss", "log_prob", "node_log_prob")
+
+
 def _adam(params, lr: float, betas: tuple[float, float]) -> torch.optim.Adam:
     """torch's Adam with the fused kernel (its state layout is what bsn's Adam steps read)."""
     return torch.optim.Adam(list(params), lr=lr, betas=betas, fused=True)
@@ -87,7 +91,7 @@ class BSACAgent(nn.Module):
         # Updates done (the policy delay counts them; checkpoints keep it), and the last actor step's
         # result, which the metrics of an update without one report.
         self.updates = 0
-        self._last_actor_step: updates.UpdateResult | None = None
+        self._last_actor_step: dict[str, torch.Tensor] | None = None
         self._eager_steps = updates.EagerSteps(self)
         # set when torch.compile failed at the first update (the update then runs eagerly)
         self.compile_error: str | None = None
@@ -153,8 +157,8 @@ class BSACAgent(nn.Module):
         if result is None:
             result = updates.actor_critic_update(self, batch, alpha, self._eager_steps, actor_due)
         check = result.check()
-        if actor_due:
-            self._last_actor_step = result
+        if actor_due:  # detached: a copy of the agent (deepcopy, checkpoints) must not hold autograd graphs
+            self._last_actor_step = {name: getattr(result, name).detach() for name in ACTOR_FIELDS}
         if not want_metrics:
             return check, {}
         if not actor_due:
@@ -171,8 +175,7 @@ class BSACAgent(nn.Module):
                 log_prob=result.log_prob + nan,
                 node_log_prob=result.node_log_prob + nan,
             )
-        actor_fields = ("actor_loss", "temperature_loss", "log_prob", "node_log_prob")
-        return result._replace(**{name: getattr(last, name) for name in actor_fields})
+        return result._replace(**last)
 
     def metric_names(self) -> list[str]:
         """The names `update(..., want_metrics=True)` returns, in column order."""
