@@ -169,7 +169,12 @@ COMPILE_CASES = {
     "walker2d_5p-shared-bf16": ("walker2d_5p", "shared", {"precision": "bfloat16", "hidden": 64}, 2e-2),
     # CrossQ: batch-renormalised critics (running statistics are buffers the graph updates; the renorm
     # correction from the second pass on), the policy delay (two graphs: with and without the actor step)
-    "walker2d_5p-crossq": ("walker2d_5p", "separate", {"algorithm": "crossq", "batch_renorm": {"warmup_steps": 1}}, 1e-5),
+    "walker2d_5p-crossq": (
+        "walker2d_5p",
+        "separate",
+        {"algorithm": "crossq", "batch_renorm": {"warmup_steps": 1}},
+        1e-5,
+    ),
 }
 
 

@@ -206,7 +206,9 @@ def test_crossq_updates_equal_the_reference_steps(spec_name):
             t = int(opt.state[p]["step"])
             assert t == (actor_steps if name.startswith("actor.") or name == "log_alpha" else k)
             step = 1e-3 / (1 - BETA1**t) * m_state[name] / (v_state[name].sqrt() / (1 - BETA2**t) ** 0.5 + 1e-8)
-            close(p.detach(), dict(before.named_parameters())[name].detach() - step, f"update {k}: step of {name}", 1e-6)
+            close(
+                p.detach(), dict(before.named_parameters())[name].detach() - step, f"update {k}: step of {name}", 1e-6
+            )
     assert agent.updates == 6
 
 

@@ -34,7 +34,9 @@ class RenormQEnsemble(nn.Module):
         super().__init__()
         sizes = [obs_dim + action_dim, *hidden, 1]
         self.norms = nn.ModuleList(EnsembleBatchRenorm(n, fan_in, **renorm) for fan_in in sizes[:-1])
-        self.weights = nn.ParameterList(nn.Parameter(torch.empty(n, a, b)) for a, b in zip(sizes[:-1], sizes[1:]))
+        self.weights = nn.ParameterList(
+            nn.Parameter(torch.empty(n, a, b)) for a, b in zip(sizes[:-1], sizes[1:], strict=True)
+        )
         self.biases = nn.ParameterList(nn.Parameter(torch.empty(n, 1, b)) for b in sizes[1:])
         with torch.no_grad():  # nn.Linear's default init, per member
             for w, b in zip(self.weights, self.biases, strict=True):

@@ -210,7 +210,8 @@ class TrainConfig(_Strict):
     utd_ratio: PositiveInt = Field(1, description="Gradient updates per environment step.")
     adam_betas: tuple[Beta, Beta] = Field((0.9, 0.999), description="Adam's (beta1, beta2) for every optimiser.")
     policy_delay: PositiveInt = Field(
-        1, description="Critic steps per actor and temperature step (the k-th update steps the actor when k % delay == 0)."
+        1,
+        description="Critic steps per actor and temperature step (the k-th update steps the actor when k % delay == 0).",
     )
     batch_renorm: BatchRenormSettings = Field(
         default_factory=BatchRenormSettings, description="The critics' batch renormalization (algorithm crossq)."

@@ -22,7 +22,6 @@ from bsn.training import update as updates
 from bsn.training.adam import adam_lists
 from bsn.training.buffer import Batch
 
-
 # What an update reports of its actor and temperature step.
 ACTOR_FIELDS = ("actor_loss", "temperature_loss", "log_prob", "node_log_prob")
 

@@ -131,7 +131,12 @@ def actor_critic_update(agent, batch, alpha: torch.Tensor, steps, actor_due: boo
     def actor_step():
         if not actor_due:
             zero, batch_size = alpha.new_zeros(()), batch.obs.shape[0]
-            return zero, zero, alpha.new_zeros(batch_size), alpha.new_zeros(len(agent.actor.node_action_dims), batch_size)
+            return (
+                zero,
+                zero,
+                alpha.new_zeros(batch_size),
+                alpha.new_zeros(len(agent.actor.node_action_dims), batch_size),
+            )
         return steps.actor_step(actor_objective)[1]
 
     if cfg.update_order == "critics_first":  # the actor is trained against the updated critics
