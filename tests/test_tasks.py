@@ -5,6 +5,7 @@ import re
 import subprocess
 import sys
 import warnings
+from pathlib import Path
 
 import gymnasium as gym
 import mujoco
@@ -35,8 +36,9 @@ TINY_TRAIN = (
 )
 
 
-def quadruped():
-    return gym.make("bsn/Walk-v0", model=str(QUADRUPED))
+def quadruped(**params):
+    """The fixture quadruped with torque motors (Ant-v5's layout): what most walk tests check."""
+    return gym.make("bsn/Walk-v0", model=str(QUADRUPED), actuation="torque", **params)
 
 
 # -- walk --------------------------------------------------------------------------------------
@@ -66,7 +68,7 @@ def test_walk_starts_on_the_floor_and_defines_healthy_from_standing_height():
         env.reset(seed=seed)
         mujoco.mj_kinematics(walk.model, walk.data)
         assert lowest_point(walk.model, walk.data, walk.built.robot_geoms) == pytest.approx(0.0, abs=1e-9)
-    custom = gym.make("bsn/Walk-v0", model=str(QUADRUPED), healthy_z=(0.1, 0.5)).unwrapped
+    custom = quadruped(healthy_z=(0.1, 0.5)).unwrapped
     custom.reset(seed=0)
     assert custom.healthy_z == (0.1, 0.5)
 
@@ -109,7 +111,7 @@ def test_mjcf_without_free_joint_or_actuators_gets_both(tmp_path):
       <body name="thigh"><joint name="hip" axis="0 1 0" range="-1 1"/><geom type="capsule" fromto="0 0 0 0 0 -0.4" size="0.04"/>
       </body></body></worldbody>
       <keyframe><key qpos="0.3"/></keyframe></mujoco>""")
-    env = gym.make("bsn/Walk-v0", model=str(path), default_effort=7.0)
+    env = gym.make("bsn/Walk-v0", model=str(path), default_effort=7.0, actuation="torque")
     model = env.unwrapped.model
     assert model.jnt_type[0] == mujoco.mjtJoint.mjJNT_FREE and model.nu == 1 and model.actuator_gear[0, 0] == 7.0
     start = env.unwrapped.built.start_qpos
@@ -127,7 +129,7 @@ def test_walk_forward_reward_is_the_base_displacement_over_the_control_step():
     assert walk.dt == pytest.approx(walk.frame_skip * walk.model.opt.timestep) and walk.frame_skip > 1
     assert info["x_velocity"] == pytest.approx(moved[0] / walk.dt) and moved[0] != 0
     assert (info["x_position"], info["y_position"]) == tuple(walk.data.qpos[:2])
-    double = gym.make("bsn/Walk-v0", model=str(QUADRUPED), forward_weight=2.0)
+    double = quadruped(forward_weight=2.0)
     double.reset(seed=1)
     info2 = double.step(np.zeros(8, dtype=np.float32))[4]
     assert info2["reward_forward"] == pytest.approx(2 * info2["x_velocity"]) and info2["x_velocity"] == pytest.approx(
@@ -153,7 +155,7 @@ def test_walk_healthy_range_has_two_ends_and_the_flag_to_ignore_it():
         qpos[2] = walk.built.floor_z + height
         walk.set_state(qpos, qvel)
         assert walk.is_healthy is healthy, height
-    keep_going = gym.make("bsn/Walk-v0", model=str(QUADRUPED), terminate_when_unhealthy=False)
+    keep_going = quadruped(terminate_when_unhealthy=False)
     keep_going.reset(seed=0)
     inner = keep_going.unwrapped
     qpos = inner.data.qpos.copy()
@@ -191,8 +193,8 @@ def test_a_base_at_foot_level_is_refused_for_walk_unless_healthy_z_is_given(tmp_
         <limit lower="-1" upper="1" effort="5" velocity="5"/></joint></robot>"""
     )
     with pytest.raises(RobotModelError, match=r"footprint.urdf: the base's origin is -?0.0\d\d m above the floor"):
-        build(path, WalkTask())
-    built = build(path, WalkTask(healthy_z=(0.0, 1.0)))
+        build(path, WalkTask(actuation="torque"))
+    built = build(path, WalkTask(healthy_z=(0.0, 1.0), actuation="torque"))
     assert built.model.nu == 1
 
 
@@ -203,7 +205,7 @@ def test_mjcf_with_unnamed_joints_keeps_its_keyframe_and_gets_a_motor_per_joint(
       <body pos="0 0 -0.4"><joint axis="0 1 0" range="-1 1"/><geom type="capsule" fromto="0 0 0 0 0 -0.3" size="0.04"/>
       </body></body></body></worldbody>
       <keyframe><key qpos="0 0 1 1 0 0 0 0.3 -0.5"/></keyframe></mujoco>""")
-    built = build(path, WalkTask())
+    built = build(path, WalkTask(actuation="torque"))
     assert built.model.nu == 2
     assert built.start_qpos[7:].tolist() == pytest.approx([0.3, -0.5])
     assert built.start_qpos[0] == 0 and built.start_qpos[3:7].tolist() == [1, 0, 0, 0]
@@ -220,6 +222,117 @@ def test_walk_picks_the_robot_not_a_free_prop_as_its_base(tmp_path):
     assert mujoco.mj_id2name(env.unwrapped.model, mujoco.mjtObj.mjOBJ_BODY, env.unwrapped.built.base) == "torso"
     _, info = env.reset(seed=0)
     assert info == {"x_position": 0.0, "y_position": 0.0}
+
+
+# -- walk with PD position servos (the default for a model without actuators) -------------------
+
+
+def bare_ant(tmp_path) -> Path:
+    """Gymnasium's Ant-v5 MJCF as a bare description file: no actuators, no keyframe."""
+    import xml.etree.ElementTree as ET
+
+    from gymnasium.envs.mujoco import ant_v5
+
+    source = Path(ant_v5.__file__).parent / "assets" / "ant.xml"
+    root = ET.parse(source).getroot()
+    for section in root.findall("actuator") + root.findall("keyframe"):
+        root.remove(section)
+    path = tmp_path / "ant_bare.xml"
+    path.write_text(ET.tostring(root, encoding="unicode"))
+    return path
+
+
+def hold(env, steps: int = 1000) -> tuple[int, float]:
+    """Steps survived and return with zero action (the standing pose's targets) from a reset."""
+    total, survived, done = 0.0, 0, False
+    while survived < steps and not done:
+        _, reward, terminated, truncated, _ = env.step(env.unwrapped._centre.astype(np.float32))
+        total, survived, done = total + reward, survived + 1, terminated or truncated
+    return survived, total
+
+
+@pytest.mark.parametrize("robot", ["fixture quadruped", "Ant-v5's MJCF, bare"])
+def test_pd_servos_hold_a_robot_standing_for_a_whole_episode(tmp_path, robot):
+    path = QUADRUPED if robot == "fixture quadruped" else bare_ant(tmp_path)
+    env = gym.make("bsn/Walk-v0", model=str(path))
+    check_env(env.unwrapped, skip_render_check=True)
+    walk = env.unwrapped
+    model, built = walk.model, walk.built
+    # Position servos: kp = 2 x weight x standing height, kv = 0.02 s x kp, targets = pose +- 0.25 rad.
+    mass = model.body_subtreemass[built.base]
+    assert (model.actuator_biastype == mujoco.mjtBias.mjBIAS_AFFINE).all()
+    kp = model.actuator_gainprm[:, 0]
+    assert kp == pytest.approx(np.full(model.nu, 2 * mass * 9.81 * built.standing_height), rel=0.1)
+    assert model.actuator_biasprm[:, 1] == pytest.approx(-kp) and model.actuator_biasprm[:, 2] == pytest.approx(
+        -0.02 * kp
+    )
+    assert model.actuator_ctrlrange == pytest.approx(
+        np.stack([built.default_pose - 0.25, built.default_pose + 0.25], 1)
+    )
+    assert int(model.opt.integrator) == int(mujoco.mjtIntegrator.mjINT_IMPLICITFAST)
+    if robot == "fixture quadruped":  # the URDF's effort limits bound the servos' torque
+        assert model.actuator_forcerange[:3].tolist() == [[-20, 20], [-25, 25], [-20, 20]]
+    for seed in range(2):
+        env.reset(seed=seed)
+        assert walk.is_healthy
+        steps, total = hold(env)
+        assert steps == 1000 and total == pytest.approx(1000, abs=5), (seed, steps, total)
+
+
+def test_the_observation_is_legged_rls_with_the_pose_relative_to_standing():
+    env = gym.make("bsn/Walk-v0", model=str(QUADRUPED))
+    walk = env.unwrapped
+    obs, _ = env.reset(seed=0)
+    n = walk.model.nu
+    assert obs.shape == (1 + 3 + 3 + 3 + 3 * n,)
+    assert obs[0] == pytest.approx(walk.data.qpos[2] - walk.built.floor_z)
+    assert obs[1:4] == pytest.approx([0, 0, -1], abs=0.05)  # gravity, nearly straight down in the base frame
+    assert obs[10 : 10 + n] == pytest.approx(walk.data.qpos[7:] - walk.built.default_pose)
+    assert obs[10 + n : 10 + 2 * n] == pytest.approx(walk.data.qvel[6:])
+    assert (obs[10 + 2 * n :] == 0).all()  # no action yet
+    action = np.linspace(-1, 1, n).astype(np.float32)
+    obs = env.step(walk._centre + walk._half_range * action)[0]
+    assert obs[10 + 2 * n :] == pytest.approx(action, abs=1e-6)  # the last action, in [-1, 1]
+    qpos, qvel = walk.data.qpos.copy(), walk.data.qvel.copy()
+    qpos[3:7] = [np.cos(0.2), np.sin(0.2), 0, 0]  # rolled by 0.4 rad
+    qvel[:6] = [1.0, 0, 0, 0.5, 0, 0]
+    walk.set_state(qpos, qvel)
+    obs = walk._get_obs()
+    assert obs[1:4] == pytest.approx([0, -np.sin(0.4), -np.cos(0.4)], abs=1e-9)
+    assert obs[4:7] == pytest.approx([1.0, 0, 0]) and obs[7:10] == pytest.approx([0.5, 0, 0])
+
+
+def test_a_given_default_pose_is_where_the_targets_centre(tmp_path):
+    pose = {"FR_calf_joint": 0.2, "RL_thigh_joint": -0.1}
+    walk = gym.make("bsn/Walk-v0", model=str(QUADRUPED), default_pose=pose, action_scale=0.1).unwrapped
+    names = [mujoco.mj_id2name(walk.model, mujoco.mjtObj.mjOBJ_JOINT, int(j)) for j in walk.model.actuator_trnid[:, 0]]
+    expected = np.array([pose.get(name, 0.0) for name in names])
+    assert walk.built.default_pose == pytest.approx(expected)
+    assert walk.model.actuator_ctrlrange == pytest.approx(np.stack([expected - 0.1, expected + 0.1], 1))
+    with pytest.raises(RobotModelError, match=r"default_pose: 'knee' is not a joint bsn drives \(those are: FR_thigh"):
+        build(QUADRUPED, WalkTask(default_pose={"knee": 0.3}))
+    with pytest.raises(RobotModelError, match="outside the joint's range"):
+        build(QUADRUPED, WalkTask(default_pose={"FR_calf_joint": 9.0}))
+
+
+def test_a_robot_that_cannot_stand_under_the_pd_hold_is_refused_with_what_was_tried(tmp_path):
+    path = tmp_path / "pogo.xml"  # one leg: it falls over from any pose
+    path.write_text("""<mujoco><worldbody><body name="torso" pos="0 0 1"><freejoint/><geom type="sphere" size="0.1"/>
+      <body><joint name="hip" axis="0 1 0" range="-1 1"/><geom type="capsule" fromto="0 0 0 0.05 0 -0.4" size="0.04"/>
+      </body></body></worldbody></mujoco>""")
+    with pytest.raises(RobotModelError) as err:
+        build(path, WalkTask())
+    message = str(err.value)
+    assert message.startswith(f"{path}: no standing pose for walk from the zero pose clipped into range")
+    assert message.count("pose [") == 3 and "task.default_pose" in message and "task.actuation: torque" in message
+    assert build(path, WalkTask(actuation="torque")).model.nu == 1  # torque motors do not need to stand
+
+
+def test_a_model_with_its_own_actuators_keeps_them_and_refuses_an_actuation(tmp_path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the fixture's mesh file is missing, on purpose
+        with pytest.raises(RobotModelError, match="has 8 actuators of its own, which walk keeps"):
+            build(FIXTURES / "quadruped_meshes.xml", WalkTask(actuation="position"))
 
 
 # -- reach -------------------------------------------------------------------------------------

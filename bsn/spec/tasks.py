@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Discriminator, Field, PositiveInt, Tag, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, FiniteFloat, PositiveInt, Tag, model_validator
 
 TASK_NAMES = ("walk", "reach")
 
@@ -91,6 +91,33 @@ class WalkTask(_TaskParams):
         "the top body of an MJCF). bsn gives it a free joint when it has none.",
     )
     max_episode_steps: PositiveInt = Field(1000, description="Steps before an episode is truncated.")
+    actuation: Literal["position", "torque"] | None = Field(
+        None,
+        description="How bsn drives a model that has no actuators of its own. 'position' (the default there, as "
+        "legged_gym, Isaac Lab and MuJoCo Playground do): each action sets a joint's target, default pose + "
+        "action_scale * action, tracked by a PD servo (stiffness, damping), its torque limited by the joint's "
+        "effort limit where the file gives one; every episode starts from a standing pose found by settling under "
+        "that hold. 'torque': a motor per joint, gear = the effort limit or default_effort (Ant-v5's layout). "
+        "A model with its own actuators keeps them; setting this for one is an error.",
+    )
+    action_scale: FiniteFloat = Field(
+        0.25, gt=0, le=3.2, description="position: radians (metres for a slide joint) of target per unit of action."
+    )
+    stiffness: FiniteFloat | None = Field(
+        None,
+        gt=0,
+        description="position: the servos' kp in N m/rad (default: 2 x the robot's weight x its standing "
+        "height, per radian: about 90 for a 12.7 kg Go1 standing 0.36 m tall, 650 for a 50 kg Spot).",
+    )
+    damping: FiniteFloat | None = Field(
+        None, ge=0, description="position: the servos' kv in N m s/rad (default: stiffness x 0.02 s)."
+    )
+    default_pose: dict[str, FiniteFloat] | None = Field(
+        None,
+        description="position: joint name -> angle (rad) of the standing pose the targets centre on (default: "
+        "keyframe 0 where the model has one, else the zero pose clipped into every joint's range); joints not "
+        "named take the default's value. The pose is settled on the floor and checked to stand.",
+    )
 
     @model_validator(mode="after")
     def _check(self) -> WalkTask:

@@ -13,9 +13,14 @@ What bsn adds to or changes in the robot's own model, in this order:
 - keyframe 0, where the model has one, gives the start pose (its joint values, by joint name).
 - walk: a free joint on the base unless it has one. reach: the base's free joint removed, a site
   on the end effector, a mocap target marker, and gravity compensation when asked.
-- a motor per actuated joint where the model has no actuators, in the order `bsn.robots` reads
-  them (URDF: actuated joints in file order; MJCF: hinge and slide joints in model order):
-  control range [-1, 1] and gear = the joint's effort limit (or `default_effort`).
+- an actuator per actuated joint where the model has no actuators, in the order `bsn.robots` reads
+  them (URDF: actuated joints in file order; MJCF: hinge and slide joints in model order). For
+  walk's default `actuation: position`, a PD servo (MuJoCo's position actuator, kp = `stiffness`,
+  kv = `damping`, the torque clipped to the joint's effort limit where the file gives one, the
+  implicitfast integrator so the damping is stable at any stiffness) whose control range is the
+  standing pose +- `action_scale`; the standing pose is the default pose settled on the floor
+  under that hold (`_stand`). Otherwise (reach, `actuation: torque`) a motor: control range
+  [-1, 1] and gear = the joint's effort limit (or `default_effort`).
 - a floor (unless the model has a plane in its worldbody), a light (unless it has one) and a
   camera that follows the robot.
 """
@@ -59,6 +64,11 @@ class TaskModel:
     end_effector: int = -1  # reach: the end effector's site id
     target: int = -1  # reach: the target's mocap index
     chain: list[int] = field(default_factory=list)  # reach: joint ids from the base to the end effector
+    # walk with `actuation: position`: the servos' joints (qpos and dof addresses, actuator order) and the
+    # standing pose their targets centre on; None for motors and a model's own actuators
+    servo_qpos: np.ndarray | None = None
+    servo_dof: np.ndarray | None = None
+    default_pose: np.ndarray | None = None
 
 
 def model_kind(path: Path) -> str:
@@ -275,6 +285,22 @@ def _add_motors(spec: mujoco.MjSpec, names: list[str], default_effort: float) ->
         motor.ctrllimited, motor.ctrlrange = mujoco.mjtLimited.mjLIMITED_TRUE, [-1.0, 1.0]
 
 
+def _add_servos(spec: mujoco.MjSpec, names: list[str]) -> None:
+    """PD position servos (walk, `actuation: position`); gains and control ranges are set after compiling,
+    from the robot's mass and standing pose (`_stand`)."""
+    for name in names:
+        joint = spec.joint(name)
+        if joint is None or joint.type not in (_JNT.mjJNT_HINGE, _JNT.mjJNT_SLIDE):
+            continue
+        effort = float(np.max(np.abs(joint.actfrcrange)))
+        servo = spec.add_actuator(name=name, target=name, trntype=mujoco.mjtTrn.mjTRN_JOINT)
+        servo.set_to_position(kp=1.0, kv=0.0)
+        servo.ctrllimited, servo.ctrlrange = mujoco.mjtLimited.mjLIMITED_TRUE, [-1.0, 1.0]
+        if effort > 0:
+            servo.forcelimited, servo.forcerange = mujoco.mjtLimited.mjLIMITED_TRUE, [-effort, effort]
+    spec.option.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+
+
 def _bound_controls(spec: mujoco.MjSpec, path: Path) -> None:
     """Give actuators without a control range [-1, 1]: an action space must be bounded."""
     unbounded = [
@@ -388,6 +414,118 @@ def drop_onto_floor(model, data, qpos: np.ndarray, base_joint: int, floor_z: flo
     qpos[model.jnt_qposadr[base_joint] + 2] += floor_z - lowest_point(model, data, geoms)
 
 
+SETTLE_SECONDS = 1.0  # simulated time the standing pose is held before it counts as standing
+MIN_SETTLED_HEIGHT = 0.7  # the base may sink to this fraction of its height as dropped, no lower
+MIN_SETTLED_UPRIGHT = 0.9  # cosine of the base's tilt after settling (about 25 degrees)
+# Default kp = this x the robot's weight x its standing height, per radian: the torque a joint needs to
+# hold up a share of the body scales with both. 1 gives Playground's Go1 kp (35) but let Go1 (12.7 kg)
+# sink and tip within a 1,000-step episode from its own home pose; 2 held it, Spot (50 kg) and the
+# fixture quadruped (7.4 kg) for whole episodes at zero action.
+STIFFNESS_PER_WEIGHT_HEIGHT = 2.0
+SERVO_DAMPING_S = 0.02  # default kv / kp in seconds (Go1 in MuJoCo Playground: 0.5 / 35 ~ 0.014; legged_gym 0.025)
+
+
+STANDING_CANDIDATES = (0.0, 0.25, 0.5)  # fractions of the way from the clipped zero pose to the ranges' middles
+
+
+def _stand(built: TaskModel, task: WalkTask, path: Path, keyframe: bool) -> None:
+    """Set the PD servos' gains and control ranges and find the standing pose. Tried in turn: the given
+    pose (task default_pose, else keyframe 0), or for a model with neither the zero pose clipped into
+    the joints' ranges and then poses STANDING_CANDIDATES of the way from it to the middle of each
+    joint's range (legs folded towards a crouch); each dropped onto the floor and held by the servos
+    at zero action for SETTLE_SECONDS. The first that stays up (base height and uprightness) is
+    settled into the start pose. Raises RobotModelError when none does."""
+    model = built.model
+    joints = model.actuator_trnid[:, 0]
+    qadr, dadr = model.jnt_qposadr[joints], model.jnt_dofadr[joints]
+    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, int(j)) for j in joints]
+    limited = model.jnt_limited[joints].astype(bool)
+    low = np.where(limited, model.jnt_range[joints, 0], -np.inf)
+    high = np.where(limited, model.jnt_range[joints, 1], np.inf)
+    zero = np.clip(built.start_qpos[qadr], low, high)
+    given = dict(task.default_pose or {})
+    for joint, angle in given.items():
+        if joint not in names:
+            raise RobotModelError(
+                f"{path}: task.default_pose: {joint!r} is not a joint bsn drives (those are: {', '.join(names)})"
+            )
+        i = names.index(joint)
+        if not low[i] <= angle <= high[i]:
+            raise RobotModelError(
+                f"{path}: task.default_pose: {joint} = {angle} is outside the joint's range [{low[i]}, {high[i]}]"
+            )
+        zero[i] = angle
+    middle = np.where(limited, (low + high) / 2, zero)
+    fractions = (0.0,) if given or keyframe else STANDING_CANDIDATES
+    tried = []
+    for fraction in fractions:
+        pose = zero + fraction * (middle - zero)
+        outcome = _settle(built, task, pose)
+        if isinstance(outcome, np.ndarray):
+            built.start_qpos = outcome
+            built.standing_height = float(outcome[model.jnt_qposadr[_free_joint(built)] + 2] - built.floor_z)
+            built.servo_qpos, built.servo_dof, built.default_pose = qadr, dadr, pose
+            model.qpos0[:] = outcome
+            return
+        tried.append(outcome)
+    source = "task.default_pose" if given else "keyframe 0" if keyframe else "the zero pose clipped into range"
+    raise RobotModelError(
+        f"{path}: no standing pose for walk from {source}: held by PD servos at zero action for {SETTLE_SECONDS:g} s, "
+        + "; ".join(tried)
+        + ". Give task.default_pose {JOINT: angle} (a pose it stands in), a higher task.stiffness, or "
+        "task.actuation: torque"
+    )
+
+
+def _free_joint(built: TaskModel) -> int:
+    return next(j for j in range(built.model.njnt) if built.model.jnt_bodyid[j] == built.base)
+
+
+def _settle(built: TaskModel, task: WalkTask, pose: np.ndarray) -> np.ndarray | str:
+    """Gains and control ranges for `pose`, then the robot dropped in it and held: the settled qpos
+    (back over the start point, on the floor), or what went wrong."""
+    model = built.model
+    qadr = model.jnt_qposadr[model.actuator_trnid[:, 0]]
+    free = _free_joint(built)
+    base = int(model.jnt_qposadr[free])
+    qpos = built.start_qpos.copy()
+    qpos[qadr] = pose
+    data = mujoco.MjData(model)
+    drop_onto_floor(model, data, qpos, free, built.floor_z, built.robot_geoms)
+    dropped = float(qpos[base + 2] - built.floor_z)
+    mass = float(model.body_subtreemass[built.base])
+    gravity = float(np.linalg.norm(model.opt.gravity))
+    kp = task.stiffness if task.stiffness is not None else STIFFNESS_PER_WEIGHT_HEIGHT * mass * gravity * dropped
+    kv = task.damping if task.damping is not None else SERVO_DAMPING_S * kp
+    model.actuator_gainprm[:, 0] = kp
+    model.actuator_biasprm[:, :3] = [0.0, -kp, -kv]
+    model.actuator_ctrlrange[:] = np.stack([pose - task.action_scale, pose + task.action_scale], axis=1)
+    data.qpos[:], data.qvel[:], data.ctrl[:] = qpos, 0.0, pose
+    up_in_base = _rotation(qpos[base + 3 : base + 7]).T @ np.array([0.0, 0.0, 1.0])
+    for _ in range(max(1, round(SETTLE_SECONDS / model.opt.timestep))):
+        mujoco.mj_step(model, data)
+    height = float(data.qpos[base + 2] - built.floor_z)
+    upright = float((_rotation(data.qpos[base + 3 : base + 7]) @ up_in_base)[2])
+    pose_text = "[" + ", ".join(f"{a:.2f}" for a in pose) + "]"
+    if not np.isfinite(data.qpos).all():
+        return f"pose {pose_text}: the simulation diverged (kp {kp:.3g})"
+    if height < MIN_SETTLED_HEIGHT * dropped or upright < MIN_SETTLED_UPRIGHT:
+        return (
+            f"pose {pose_text} (kp {kp:.3g}, kv {kv:.3g}): the base sank from {dropped:.3f} m to {height:.3f} m "
+            f"and tilted to cos {upright:.2f}"
+        )
+    settled = data.qpos.copy()
+    settled[base : base + 2] = qpos[base : base + 2]  # back over the start point
+    drop_onto_floor(model, data, settled, free, built.floor_z, built.robot_geoms)
+    return settled
+
+
+def _rotation(quat: np.ndarray) -> np.ndarray:
+    mat = np.zeros(9)
+    mujoco.mju_quat2Mat(mat, quat)
+    return mat.reshape(3, 3)
+
+
 def _subtree_ids(model: mujoco.MjModel, root: int) -> set[int]:
     ids = {root}
     for b in range(root + 1, model.nbody):  # children follow their parents
@@ -445,11 +583,21 @@ def build(path: str | Path, task: WalkTask | ReachTask | None, kind: str | None 
         if task.gravity_compensation:
             for body in spec.bodies[1:]:
                 body.gravcomp = 1.0
+    servos = False
     if len(spec.actuators) == 0:
         from bsn.robots.urdf_model import actuated_joints
 
         names = actuated_joints(urdf_root) if urdf_root is not None else [j.name for j in spec.joints]
-        _add_motors(spec, names, task.default_effort if task is not None else 10.0)
+        servos = name == "walk" and task.actuation != "torque"
+        if servos:
+            _add_servos(spec, names)
+        else:
+            _add_motors(spec, names, task.default_effort if task is not None else 10.0)
+    elif name == "walk" and task.actuation is not None:
+        raise RobotModelError(
+            f"{path}: the model has {len(spec.actuators)} actuators of its own, which walk keeps; "
+            f"task.actuation ({task.actuation}) only applies to a model without actuators"
+        )
     _bound_controls(spec, path)
     if urdf_root is not None and not (task is not None and task.self_collision):
         for geom in spec.geoms:  # robot geoms touch the floor (conaffinity 1) but not each other
@@ -473,6 +621,8 @@ def build(path: str | Path, task: WalkTask | ReachTask | None, kind: str | None 
         what = "MuJoCo cannot import this URDF" if kind == "urdf" else "cannot load MJCF"
         raise RobotModelError(f"{path}: {what}: {_one_line(exc)}") from None
     built = _finish(model, path, name, start, base, effector, added_floor)
+    if servos:
+        _stand(built, task, path, keyframe=bool(start))
     if name == "walk" and task.healthy_z is None and built.standing_height < MIN_STANDING_HEIGHT:
         raise RobotModelError(
             f"{path}: the base's origin is {built.standing_height:.3f} m above the floor in the start pose "

@@ -20,6 +20,13 @@ Where it differs, and why:
   penalised for their offset).
 - a step in which MuJoCo's simulation diverges (it then resets the robot to its start pose)
   ends the episode with no forward or healthy reward.
+- `actuation: position` (the default for a model without actuators, as legged_gym, Isaac Lab and
+  MuJoCo Playground drive legs): each action is a joint target around the standing pose, tracked by
+  a PD servo (bsn/tasks/model.py); the start pose is that standing pose, settled on the floor, and
+  the observation is legged RL's: the base's height above the floor (1), gravity in the base frame
+  (3, the orientation up to heading), the base's linear and angular velocity in the base frame
+  (3 + 3), the joint angles minus the standing pose (n), the joint velocities (n) and the last action
+  (n, in [-1, 1]). With torque motors or the model's own actuators, Ant's layout below.
 - the start pose is keyframe 0 or the zero pose, dropped so the lowest collision geom rests
   on the floor; the reset noise moves the joint angles (uniform, +-reset_noise) and the
   velocities (reset_noise * a standard normal, as Ant), not the base's position and
@@ -92,11 +99,29 @@ class WalkEnv(TaskEnv):
         drop_onto_floor(self.model, self.data, qpos, self._free_joint, self.built.floor_z, self.built.robot_geoms)
         qvel = self.params.reset_noise * self.np_random.standard_normal(self.model.nv)
         self.set_state(qpos, qvel)
+        self.data.ctrl[:] = self._centre  # the last action of a new episode: none (0, the standing pose's targets)
         return self._get_obs()
 
     def _get_reset_info(self) -> dict:
         return {"x_position": float(self.data.qpos[self._base]), "y_position": float(self.data.qpos[self._base + 1])}
 
     def _get_obs(self) -> np.ndarray:
-        qpos = np.delete(self.data.qpos, [self._base, self._base + 1])
-        return np.concatenate([qpos, self.data.qvel]).astype(np.float64)
+        built, data = self.built, self.data
+        if built.default_pose is None:  # Ant-v5's layout: qpos without the base's x and y, then qvel
+            qpos = np.delete(data.qpos, [self._base, self._base + 1])
+            return np.concatenate([qpos, data.qvel]).astype(np.float64)
+        rot = np.zeros(9)
+        mujoco.mju_quat2Mat(rot, data.qpos[self._base + 3 : self._base + 7])
+        to_base = rot.reshape(3, 3).T  # world -> base frame
+        dof = int(self.model.jnt_dofadr[self._free_joint])
+        return np.concatenate(
+            [
+                [data.qpos[self._base + 2] - built.floor_z],
+                to_base @ np.array([0.0, 0.0, -1.0]),  # gravity as the base feels it
+                to_base @ data.qvel[dof : dof + 3],  # a free joint's linear velocity is in the world frame,
+                data.qvel[dof + 3 : dof + 6],  # its angular velocity in the body frame
+                data.qpos[built.servo_qpos] - built.default_pose,
+                data.qvel[built.servo_dof],
+                (data.ctrl - self._centre) / self._half_range,
+            ]
+        ).astype(np.float64)
