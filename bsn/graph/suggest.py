@@ -262,13 +262,21 @@ def _selector(robot: RobotModel, index: int) -> str:
 
 
 def render_spec(
-    robot: RobotModel, groups: list[_Group], name: str, robot_yaml: str, options: str, schema: str | None = None
+    robot: RobotModel,
+    groups: list[_Group],
+    name: str,
+    robot_yaml: str,
+    options: str,
+    schema: str | None = None,
+    notes: list[str] | None = None,
 ) -> str:
-    """YAML text of a spec, with comments naming actuators, bodies and each edge's reason."""
+    """YAML text of a spec, with comments naming actuators, bodies and each edge's reason; `notes` are
+    further header comments (what a task chose)."""
     lines = [f"# yaml-language-server: $schema={schema}"] if schema else []
     lines += [
         f"# Suggested by `bsn suggest` ({options}) from {robot.source}:",
         f"# {robot.num_actuators} actuators in {len(groups)} tactics. Edit freely; `bsn validate` checks the result.",
+        *(f"# {note}" for note in notes or []),
         f"name: {name}",
         f"robot: {robot_yaml}",
         "tactics:",
@@ -314,10 +322,13 @@ def suggest(
             raise SuggestError("--task builds the environment for an MJCF or URDF robot; an env brings its own")
         if task not in TASK_NAMES:
             raise SuggestError(f"unknown task {task!r}; use one of {', '.join(TASK_NAMES)}")
-        from bsn.tasks.model import task_robot
+        from bsn.tasks.model import actuation_notes, build, robot_of
 
-        robot = task_robot(mjcf or urdf, task_params(task), "mjcf" if mjcf else "urdf")
+        built = build(mjcf or urdf, task_params(task), "mjcf" if mjcf else "urdf")
+        robot = robot_of(built)
+        notes = actuation_notes(built) if task == "walk" else []
     else:
+        notes = []
         robot = load_robot(env=env, mjcf=mjcf, urdf=urdf)
     groups = suggest_groups(robot, per=per, roots=roots, nodes=nodes, structure=structure)
     if env is not None:
@@ -339,4 +350,4 @@ def suggest(
     schema = SCHEMA_FILE if SCHEMA_FILE.is_file() else None
     if schema is not None and relative_to is not None:
         schema = Path(os.path.relpath(schema, relative_to))
-    return render_spec(robot, groups, spec_name, robot_yaml, options, str(schema) if schema else None)
+    return render_spec(robot, groups, spec_name, robot_yaml, options, str(schema) if schema else None, notes)

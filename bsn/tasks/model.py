@@ -69,6 +69,7 @@ class TaskModel:
     servo_qpos: np.ndarray | None = None
     servo_dof: np.ndarray | None = None
     default_pose: np.ndarray | None = None
+    standing_source: str = ""  # where the standing pose came from, for `bsn suggest`'s comments
 
 
 def model_kind(path: Path) -> str:
@@ -457,6 +458,7 @@ def _stand(built: TaskModel, task: WalkTask, path: Path, keyframe: bool) -> None
         zero[i] = angle
     middle = np.where(limited, (low + high) / 2, zero)
     fractions = (0.0,) if given or keyframe else STANDING_CANDIDATES
+    source = "task.default_pose" if given else "keyframe 0" if keyframe else "the zero pose clipped into range"
     tried = []
     for fraction in fractions:
         pose = zero + fraction * (middle - zero)
@@ -465,10 +467,14 @@ def _stand(built: TaskModel, task: WalkTask, path: Path, keyframe: bool) -> None
             built.start_qpos = outcome
             built.standing_height = float(outcome[model.jnt_qposadr[_free_joint(built)] + 2] - built.floor_z)
             built.servo_qpos, built.servo_dof, built.default_pose = qadr, dadr, pose
+            built.standing_source = (
+                source
+                if fraction == 0
+                else f"{source}, moved {fraction:.0%} of the way to the middle of each joint's range"
+            )
             model.qpos0[:] = outcome
             return
         tried.append(outcome)
-    source = "task.default_pose" if given else "keyframe 0" if keyframe else "the zero pose clipped into range"
     raise RobotModelError(
         f"{path}: no standing pose for walk from {source}: held by PD servos at zero action for {SETTLE_SECONDS:g} s, "
         + "; ".join(tried)
@@ -679,9 +685,30 @@ def _finish(model, path, name, start, base, effector, added_floor) -> TaskModel:
 
 def task_robot(path: str | Path, task: WalkTask | ReachTask, kind: str | None = None) -> RobotModel:
     """The robot as the task's environment sees it: its actuators are the env's actions, in order."""
+    return robot_of(build(path, task, kind))
+
+
+def actuation_notes(built: TaskModel) -> list[str]:
+    """What bsn chose to drive a walk robot with, in words (`bsn suggest` writes them as comments)."""
+    model = built.model
+    if built.default_pose is None:
+        kind = "torque motors bsn added" if (model.actuator_biastype == 0).all() else "actuators"
+        return [f"walk drives {model.nu} {kind} (the model's own, or task.actuation: torque)"]
+    names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, int(j)) for j in model.actuator_trnid[:, 0]]
+    half = float(model.actuator_ctrlrange[0, 1] - model.actuator_ctrlrange[0, 0]) / 2
+    pose = ", ".join(f"{n}: {a:.3g}" for n, a in zip(names, built.default_pose, strict=True))
+    return [
+        f"walk: actuation position (the model has no actuators): a PD servo per joint, kp {model.actuator_gainprm[0, 0]:.3g}, "
+        f"kv {-model.actuator_biasprm[0, 2]:.3g}, targets = standing pose +- {half:.3g} rad",
+        f"standing pose from {built.standing_source}, base {built.standing_height:.3f} m above the floor",
+        f"(to set it: task: {{name: walk, default_pose: {{{pose}}}}})",
+    ]
+
+
+def robot_of(built: TaskModel) -> RobotModel:
+    """`task_robot` of an already built task model."""
     from bsn.robots.mujoco_model import robot_from_mjmodel
 
-    built = build(path, task, kind)
-    robot = robot_from_mjmodel(built.model, str(path))
+    robot = robot_from_mjmodel(built.model, built.source)
     robot.bodies = [b for b in robot.bodies if b.name != TARGET_BODY]
     return robot
