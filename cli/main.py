@@ -187,7 +187,10 @@ def suggest(
     if output is None:
         typer.echo(text, nl=False)
     else:
-        output.write_text(text)
+        try:
+            output.write_text(text)
+        except OSError as exc:
+            raise _fail(f"cannot write {output}: {exc.strerror}") from None
         err.print(f"wrote {output}")
 
 
@@ -200,16 +203,19 @@ def schema(
     if output is None:
         typer.echo(text, nl=False)
     else:
-        output.write_text(text)
+        try:
+            output.write_text(text)
+        except OSError as exc:
+            raise _fail(f"cannot write {output}: {exc.strerror}") from None
 
 
 @app.command()
 def train(
     spec: Annotated[Path | None, typer.Argument(help="Spec file (omit with --resume).")] = None,
     steps: Annotated[
-        int | None, typer.Option(help="Environment steps (default: the spec's train.total_steps).")
+        int | None, typer.Option(min=1, help="Environment steps (default: the spec's train.total_steps).")
     ] = None,
-    seed: Annotated[int, typer.Option(help="Seed for networks, env, replay sampling and evaluation.")] = 0,
+    seed: Annotated[int, typer.Option(min=0, help="Seed for networks, env, replay sampling and evaluation.")] = 0,
     run_dir: Annotated[Path | None, typer.Option(help="Run directory (default: runs/NAME/seedS-TIME).")] = None,
     threads: Annotated[
         int | None,
@@ -217,9 +223,11 @@ def train(
             min=1, help="torch threads (default: the cores other processes leave free; a resumed run keeps its own)."
         ),
     ] = None,
-    eval_every: Annotated[int | None, typer.Option(help="Environment steps between evaluations.")] = None,
-    eval_episodes: Annotated[int | None, typer.Option(help="Deterministic episodes per evaluation.")] = None,
-    checkpoint_every: Annotated[int | None, typer.Option(help="Environment steps between checkpoints.")] = None,
+    eval_every: Annotated[int | None, typer.Option(min=1, help="Environment steps between evaluations.")] = None,
+    eval_episodes: Annotated[int | None, typer.Option(min=1, help="Deterministic episodes per evaluation.")] = None,
+    checkpoint_every: Annotated[
+        int | None, typer.Option(min=1, help="Environment steps between checkpoints.")
+    ] = None,
     set_: Annotated[list[str] | None, typer.Option("--set", help="Override a train field: train.KEY=VALUE.")] = None,
     resume: Annotated[Path | None, typer.Option(help="Continue the run in this directory.")] = None,
     device: Annotated[
@@ -280,7 +288,9 @@ def train(
 def codegen(
     spec: Annotated[Path, typer.Argument(help="Spec file.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Where to write the actor module (.py).")],
-    obs_dim: Annotated[int | None, typer.Option(help="Observation size (default: read from the spec's env).")] = None,
+    obs_dim: Annotated[
+        int | None, typer.Option(min=1, help="Observation size (default: read from the spec's env).")
+    ] = None,
 ) -> None:
     """Write a standalone PyTorch actor for a spec (imports torch only; loads bsn checkpoints)."""
     from bsn.errors import RobotModelError
@@ -319,8 +329,8 @@ def export(
 @app.command(name="eval")
 def evaluate_run(
     run_dir: Annotated[Path, typer.Argument(help="A training run directory.")],
-    episodes: Annotated[int, typer.Option(help="Deterministic evaluation episodes.")] = 10,
-    seed: Annotated[int, typer.Option(help="Episode k is reset with seed SEED + k.")] = 0,
+    episodes: Annotated[int, typer.Option(min=1, help="Deterministic evaluation episodes.")] = 10,
+    seed: Annotated[int, typer.Option(min=0, help="Episode k is reset with seed SEED + k.")] = 0,
     video: Annotated[Path | None, typer.Option(help="Also render one episode to this .mp4 or .gif.")] = None,
     color_tactics: Annotated[bool, typer.Option(help="Colour each body by the tactic that drives it.")] = False,
     device: Annotated[str, typer.Option(help="auto, cpu or cuda: where the policy runs.")] = "cpu",
@@ -357,12 +367,14 @@ def compare(
     algos: Annotated[
         str, typer.Option(help="LABEL:SPEC.yaml for bsn, sb3-sac/td3/ddpg/ppo for baselines, comma-separated.")
     ],
-    seeds: Annotated[int, typer.Option(help="Seeds 0..N-1.")] = 3,
-    steps: Annotated[int, typer.Option(help="Environment steps per run.")] = 100_000,
-    eval_every: Annotated[int, typer.Option(help="Environment steps between evaluations.")] = 5_000,
-    eval_episodes: Annotated[int, typer.Option(help="Deterministic episodes per evaluation.")] = 10,
+    seeds: Annotated[int, typer.Option(min=1, help="Seeds 0..N-1.")] = 3,
+    steps: Annotated[int, typer.Option(min=1, help="Environment steps per run.")] = 100_000,
+    eval_every: Annotated[int, typer.Option(min=1, help="Environment steps between evaluations.")] = 5_000,
+    eval_episodes: Annotated[int, typer.Option(min=1, help="Deterministic episodes per evaluation.")] = 10,
     workspace: Annotated[Path, typer.Option(help="Holds results.db and the run directories.")] = Path("workspace"),
-    workers: Annotated[int, typer.Option(help="Parallel local processes (torch threads are split among them).")] = 1,
+    workers: Annotated[
+        int, typer.Option(min=1, help="Parallel local processes (torch threads are split among them).")
+    ] = 1,
     threads: Annotated[
         int | None,
         typer.Option(

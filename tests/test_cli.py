@@ -1,5 +1,6 @@
 import json
 
+import pytest
 from typer.testing import CliRunner
 
 from bsn_cli.main import app
@@ -9,7 +10,9 @@ runner = CliRunner()
 
 
 def test_validate_all_shipped_specs():
-    shipped = sorted(SPECS.glob("*.yaml")) + sorted(SPECS.glob("ablations/*.yaml"))
+    shipped = (
+        sorted(SPECS.glob("*.yaml")) + sorted(SPECS.glob("ablations/*.yaml")) + sorted(SPECS.glob("crossq/*.yaml"))
+    )
     assert len(shipped) >= 15
     result = runner.invoke(app, ["validate", *map(str, shipped)])
     assert result.exit_code == 0, result.output
@@ -184,3 +187,36 @@ def test_sigterm_stops_bsn_train_with_a_checkpoint_to_resume(write_spec, tmp_pat
     assert "interrupted at step" in stdout and f"continue with: bsn train --resume {run_dir}" in stdout
     saved = RunDir(run_dir).checkpoints()
     assert saved and 1000 <= step_of(saved[-1]) < 50000  # written at the stop, not only at 25k
+
+
+@pytest.mark.parametrize(
+    "args, option",
+    [
+        (["train", "SPEC", "--seed", "-1"], "--seed"),
+        (["train", "SPEC", "--steps", "0"], "--steps"),
+        (["train", "SPEC", "--eval-episodes", "0"], "--eval-episodes"),
+        (["eval", "RUN", "--episodes", "0"], "--episodes"),
+        (["eval", "RUN", "--episodes", "-1"], "--episodes"),
+        (["eval", "RUN", "--seed", "-1"], "--seed"),
+        (["codegen", "SPEC", "-o", "x.py", "--obs-dim", "0"], "--obs-dim"),
+        (["compare", "--env", "Hopper-v5", "--algos", "sb3-sac", "--seeds", "0"], "--seeds"),
+        (["compare", "--env", "Hopper-v5", "--algos", "sb3-sac", "--workers", "0"], "--workers"),
+    ],
+)
+def test_out_of_range_options_are_refused_before_anything_runs(tmp_path, args, option):
+    args = [str(SPECS / "hopper_1p.yaml") if a == "SPEC" else str(tmp_path) if a == "RUN" else a for a in args]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2 and f"Invalid value for '{option}'" in result.output
+    assert not list(tmp_path.iterdir())  # nothing was written
+
+
+def test_compare_with_nothing_to_run_is_an_error(tmp_path):
+    result = runner.invoke(
+        app, ["compare", "--env", "Hopper-v5", "--algos", " , ", "--workspace", str(tmp_path / "ws")]
+    )
+    assert result.exit_code == 1 and "--algos: nothing to run" in result.stderr
+
+
+def test_schema_into_a_missing_folder_is_a_message(tmp_path):
+    result = runner.invoke(app, ["schema", "-o", str(tmp_path / "no" / "schema.json")])
+    assert result.exit_code == 1 and "cannot write" in result.stderr and "No such file or directory" in result.stderr

@@ -47,3 +47,72 @@ def test_tactic_names_must_be_identifiers(write_spec):
 def test_not_a_mapping(write_spec):
     with pytest.raises(SpecError, match="must be a YAML mapping"):
         load_spec(write_spec("- just\n- a list\n"))
+
+
+def _problems(write_spec, text: str) -> dict[str, str]:
+    with pytest.raises(SpecError) as info:
+        load_spec(write_spec(text))
+    return {p.path: p.message for p in info.value.problems}
+
+
+@pytest.mark.parametrize(
+    "field, value, message",
+    [
+        ("control_dt", "1.0e9", "less than or equal to 1"),
+        ("timestep", "1.0e-12", "greater than or equal to 0.0001"),
+        ("forward_weight", ".nan", "finite number"),
+        ("forward_weight", '"2"', "valid number"),  # not coerced from a string
+        ("healthy_reward", "true", "valid number"),  # nor from a boolean
+        ("healthy_z", "[-1, -0.5]", "greater than or equal to 0"),
+        ("healthy_z", "[true, 2]", "valid number"),
+        ("stiffness", "0", "greater than 0"),
+        ("default_pose", "{hip: .inf}", "finite number"),
+    ],
+)
+def test_task_values_are_refused_where_they_enter(write_spec, field, value, message):
+    text = (
+        "name: q\n"
+        f"robot: {{urdf: q.urdf, task: {{name: walk, {field}: {value}}}}}\n"
+        "tactics:\n  - {name: a, actuators: ['.*']}\n"
+    )
+    problems = _problems(write_spec, text)
+    paths = [p for p in problems if p.startswith(f"robot.task.{field}")]
+    assert paths and all(message in problems[p] for p in paths), problems
+
+
+@pytest.mark.parametrize(
+    "block, message",
+    [
+        ("train: {alpha: -1}", "greater than 0"),
+        ("train: {alpha: .nan}", "finite number"),
+        ("train: {actor_lr: .inf}", "finite number"),
+        ("train: {gamma: '0.9'}", "valid number"),
+        (
+            "train: {buffer_size: 100, batch_size: 256, learning_starts: 300}",
+            "buffer_size (100) must hold at least one batch",
+        ),
+        ("policy: {log_std_min: 3, log_std_max: 1}", "log_std_min (3.0) must be below log_std_max (1.0)"),
+    ],
+)
+def test_train_and_policy_values_are_refused_where_they_enter(write_spec, block, message):
+    problems = _problems(
+        write_spec, f"name: h\nrobot: {{env: Hopper-v5}}\ntactics: [{{name: a, actuators: [0]}}]\n{block}\n"
+    )
+    assert any(message in m for m in problems.values()), problems
+
+
+def test_yaml_1_2_floats_are_numbers(write_spec):
+    spec = load_spec(
+        write_spec(
+            "name: h\nrobot: {env: Hopper-v5}\ntactics: [{name: a, actuators: ['0..2']}]\ntrain: {actor_lr: 1e-3, alpha: 2e-1}\n"
+        )
+    )
+    assert spec.train.actor_lr == 1e-3 and spec.train.alpha == 0.2
+
+
+@pytest.mark.parametrize("name", ["..", ".", ".hidden", "-x", "a/b", "x" * 101, ""])
+def test_a_spec_name_must_be_one_plain_folder_name(write_spec, name):
+    problems = _problems(
+        write_spec, f"name: {name!r}\nrobot: {{env: Hopper-v5}}\ntactics: [{{name: a, actuators: [0]}}]\n"
+    )
+    assert "cannot name a run folder" in problems["name"]

@@ -517,7 +517,9 @@ def test_suggest_task_writes_a_spec_whose_actuators_are_the_env_actions(tmp_path
     text = suggest(urdf=QUADRUPED, task="walk", relative_to=tmp_path)
     assert f"robot: {{urdf: {os.path.relpath(QUADRUPED, tmp_path)}, task: walk}}" in text
     # What walk chose, as comments: the actuation and where the standing pose came from, and how to set it.
-    assert re.search(r"# walk: actuation position \(the model has no actuators\): a PD servo per joint, kp 5\d\.\d", text)
+    assert re.search(
+        r"# walk: actuation position \(the model has no actuators\): a PD servo per joint, kp 5\d\.\d", text
+    )
     assert "# standing pose from the zero pose clipped into range, base 0.39" in text
     assert "default_pose: {FR_thigh_joint: 0, FR_calf_joint: 0," in text
     (tmp_path / "q.yaml").write_text(text)

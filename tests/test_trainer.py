@@ -246,10 +246,17 @@ def test_nan_loss_stops_with_a_clear_message(write_spec, tmp_path, monkeypatch):
         return (loss * float("nan") if calls["n"] > 180 else loss), metrics
 
     monkeypatch.setattr(BSACAgent, "update", poisoned)
-    with pytest.raises(TrainingError, match="NaN or Inf at step 280"):
+    with pytest.raises(TrainingError, match="NaN or Inf at step 280") as err:
         run_tiny(write_spec, tmp_path, "nan")
     good = checkpoint.checkpoints(tmp_path / "nan" / "checkpoints")
     assert [checkpoint.load(p)["step"] for p in good] == [150]
+    # The message names the checkpoint that exists and what a NaN loss comes from, not only the learning rate.
+    assert f"The last checkpoint, {good[0]}, is intact" in str(err.value)
+    assert "a reward or observation that is NaN, Inf or huge" in str(err.value)
+    calls["n"] = -(10**9)  # poisoned from the first update: before any checkpoint
+    monkeypatch.setattr(BSACAgent, "update", lambda self, b, want_metrics=False: (torch.tensor(float("nan")), {}))
+    with pytest.raises(TrainingError, match="No checkpoint had been saved yet"):
+        run_tiny(write_spec, tmp_path, "nan_early")
 
 
 def test_bad_override_is_refused(write_spec, tmp_path):

@@ -73,3 +73,10 @@ def test_duplicate_key(write_spec):
     path = write_spec("name: a\nname: b\n")
     (p,) = _problems(path)
     assert "duplicate key 'name'" in p.message and p.line == 2
+
+
+def test_runaway_nesting_is_refused_before_pyyaml_recurses_out(tmp_path):
+    path = tmp_path / "deep.yaml"
+    path.write_text("tactics: " + "[" * 500 + "]" * 500 + "\n")
+    with pytest.raises(SpecError, match="nests deeper than 64 levels"):
+        load_yaml(path)

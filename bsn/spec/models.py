@@ -7,6 +7,7 @@ types; `bsn.graph.resolve` checks the spec against the real robot model.
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -19,10 +20,12 @@ from pydantic import (
     StrictInt,
     StrictStr,
     ValidationError,
+    field_validator,
     model_validator,
 )
 
 from bsn.errors import Problem, SpecError
+from bsn.spec.numbers import Number
 from bsn.spec.tasks import TASK_MODELS, TaskSpec, task_params
 from bsn.spec.yaml_source import SourceMap, load_yaml
 
@@ -96,14 +99,21 @@ class PolicySettings(_Strict):
         description="Which actions a tactic sees besides the observation: its parents' (the paper) "
         "or all its ancestors'.",
     )
-    log_std_min: float = Field(-5.0, description="Lower clamp of each Gaussian's log standard deviation.")
-    log_std_max: float = Field(2.0, description="Upper clamp of each Gaussian's log standard deviation.")
+    log_std_min: Number = Field(-5.0, description="Lower clamp of each Gaussian's log standard deviation.")
+    log_std_max: Number = Field(2.0, description="Upper clamp of each Gaussian's log standard deviation.")
     std: Literal["log_std", "clamped"] = Field(
         "log_std",
         description="How each Gaussian's spread is read off its network: 'log_std', a tanh-squashed log standard "
         "deviation in [log_std_min, log_std_max] (modern SAC); 'clamped', the standard deviation itself, a linear "
         "output clamped to [1e-6, 1] (the BSAC authors' code; `train.preset: paper` sets it).",
     )
+
+
+    @model_validator(mode="after")
+    def _check(self) -> PolicySettings:
+        if not self.log_std_min < self.log_std_max:
+            raise ValueError(f"log_std_min ({self.log_std_min}) must be below log_std_max ({self.log_std_max})")
+        return self
 
 
 class Tactic(_Strict):
@@ -164,17 +174,17 @@ _FIELDS_ADDED_LATER: dict[str, Any] = {"algorithm": "sac", "adam_betas": [0.9, 0
 class BatchRenormSettings(_Strict):
     """CrossQ's batch renormalization in the critics (sb3-contrib's BatchRenorm1d defaults)."""
 
-    momentum: float = Field(0.01, gt=0, le=1, description="Rate at which the running statistics follow the batches'.")
-    eps: float = Field(1e-3, gt=0, description="Added to the variance before its square root.")
+    momentum: Number = Field(0.01, gt=0, le=1, description="Rate at which the running statistics follow the batches'.")
+    eps: Number = Field(1e-3, gt=0, description="Added to the variance before its square root.")
     warmup_steps: Annotated[int, Field(ge=0)] = Field(
         100_000,
         description="Gradient steps of plain batch normalisation before the running statistics correct the batch's.",
     )
-    r_max: float = Field(3.0, ge=1, description="Bound of the scale correction r, in [1/r_max, r_max].")
-    d_max: float = Field(5.0, ge=0, description="Bound of the shift correction d, in [-d_max, d_max].")
+    r_max: Number = Field(3.0, ge=1, description="Bound of the scale correction r, in [1/r_max, r_max].")
+    d_max: Number = Field(5.0, ge=0, description="Bound of the shift correction d, in [-d_max, d_max].")
 
 
-Beta = Annotated[float, Field(ge=0, lt=1)]
+Beta = Annotated[Number, Field(ge=0, lt=1)]
 
 
 # Policy defaults a train preset brings (the authors' actor head for `paper`).
@@ -202,11 +212,11 @@ class TrainConfig(_Strict):
     )
     batch_size: PositiveInt = 256
     buffer_size: PositiveInt = Field(1_000_000, description="Replay buffer capacity (transitions).")
-    gamma: float = Field(0.99, gt=0, le=1, description="Discount factor.")
-    tau: float = Field(0.005, gt=0, le=1, description="Polyak averaging rate of the target networks.")
-    actor_lr: float = Field(3e-4, gt=0)
-    critic_lr: float = Field(3e-4, gt=0)
-    alpha_lr: float = Field(3e-4, gt=0)
+    gamma: Number = Field(0.99, gt=0, le=1, description="Discount factor.")
+    tau: Number = Field(0.005, gt=0, le=1, description="Polyak averaging rate of the target networks.")
+    actor_lr: Number = Field(3e-4, gt=0)
+    critic_lr: Number = Field(3e-4, gt=0)
+    alpha_lr: Number = Field(3e-4, gt=0)
     utd_ratio: PositiveInt = Field(1, description="Gradient updates per environment step.")
     adam_betas: tuple[Beta, Beta] = Field((0.9, 0.999), description="Adam's (beta1, beta2) for every optimiser.")
     policy_delay: PositiveInt = Field(
@@ -248,12 +258,14 @@ class TrainConfig(_Strict):
         "shared",
         description="One temperature with target entropy -|A|, or one per tactic with -|A_i|.",
     )
-    alpha: float | Literal["auto"] = Field("auto", description="'auto' tunes the temperature; a number fixes it.")
-    init_alpha: float = Field(1.0, gt=0, description="Initial temperature when alpha is 'auto'.")
-    target_entropy_scale: float = Field(1.0, description="Target entropy is -scale * action dimension.")
+    alpha: Annotated[Number, Field(gt=0)] | Literal["auto"] = Field(
+        "auto", description="'auto' tunes the temperature; a positive number fixes it."
+    )
+    init_alpha: Number = Field(1.0, gt=0, description="Initial temperature when alpha is 'auto'.")
+    target_entropy_scale: Number = Field(1.0, description="Target entropy is -scale * action dimension.")
     critic_hidden: list[PositiveInt] = Field([256, 256], description="Hidden sizes of each Q network.")
     value_network: bool = Field(False, description="Use a V network and target V (SAC v1, the paper).")
-    reward_scale: float = Field(1.0, gt=0, description="Rewards are multiplied by this in the targets.")
+    reward_scale: Number = Field(1.0, gt=0, description="Rewards are multiplied by this in the targets.")
     bootstrap_on_truncation: bool = Field(
         True, description="Bootstrap from the next state when an episode is cut by a time limit."
     )
@@ -283,6 +295,8 @@ class TrainConfig(_Strict):
     def _check(self) -> TrainConfig:
         if self.learning_starts < self.batch_size and self.learning_starts > 0:
             raise ValueError("learning_starts must be at least batch_size")
+        if self.buffer_size < self.batch_size:
+            raise ValueError(f"buffer_size ({self.buffer_size}) must hold at least one batch ({self.batch_size})")
         if self.algorithm == "crossq":
             if self.preset == "paper" or self.value_network:
                 raise ValueError("algorithm crossq has no V network: it cannot take preset paper or value_network")
@@ -305,12 +319,27 @@ class TrainConfig(_Strict):
 class Spec(_Strict):
     """A whole BSN spec file."""
 
-    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", description="Spec identifier (used for run names).")
+    # It names the run's folder: one plain file-name component (no '.', '..' or '/'), of a length any
+    # file system takes.
+    name: StrictStr = Field(
+        description="Spec identifier, used for run folders: letters, digits, '_', '.' and '-', not starting with "
+        "'.' or '-', at most 100 characters.",
+    )
     description: str | None = None
     robot: RobotSource
     policy: PolicySettings = Field(default_factory=PolicySettings)
     tactics: list[Tactic] = Field(min_length=1)
     train: TrainConfig = Field(default_factory=TrainConfig)
+
+    @field_validator("name")
+    @classmethod
+    def _plain_name(cls, name: str) -> str:
+        if not re.fullmatch(r"[A-Za-z0-9_][A-Za-z0-9_.-]{0,99}", name):
+            raise ValueError(
+                f"{name!r} cannot name a run folder: use letters, digits, '_', '.' and '-', not starting with "
+                "'.' or '-', at most 100 characters"
+            )
+        return name
 
     _source: SourceMap | None = PrivateAttr(None)
     _path: Path | None = PrivateAttr(None)
@@ -398,7 +427,7 @@ def _problems_from_validation(exc: ValidationError, source: SourceMap) -> list[P
 
 
 # Union members pydantic adds to error locations: plain types, and the tags of `robot.task`.
-_UNION_TAGS = {"int", "str", "float", "bool", "by_name", *TASK_MODELS}
+_UNION_TAGS = {"int", "str", "float", "bool", "constrained-float", "by_name", *TASK_MODELS}
 
 
 def _without_tags(loc: tuple) -> tuple:

@@ -28,6 +28,12 @@ def parse_overrides(items: list[str]) -> dict[str, Any]:
     return parsed
 
 
+def _describe(error: dict) -> str:
+    """'train.KEY: message' for one pydantic error (a check of the whole block has no key)."""
+    where = ".".join(["train", *map(str, error["loc"])])
+    return f"{where}: {error['msg'].removeprefix('Value error, ')}"
+
+
 def apply_overrides(spec: Spec, overrides: dict[str, Any] | list[str] | None) -> Spec:
     """A copy of `spec` with train fields replaced; list items are 'train.KEY=VALUE' strings.
     Fields the spec set itself and fields overridden win over the preset's defaults, as in a file."""
@@ -43,8 +49,7 @@ def apply_overrides(spec: Spec, overrides: dict[str, Any] | list[str] | None) ->
     try:
         train = TrainConfig.model_validate({**spec.train.model_dump(exclude_unset=True), **overrides})
     except ValidationError as exc:
-        msgs = "; ".join(f"train.{'.'.join(map(str, e['loc']))}: {e['msg']}" for e in exc.errors(include_url=False))
-        raise OverrideError(msgs) from None
+        raise OverrideError("; ".join(_describe(e) for e in exc.errors(include_url=False))) from None
     spec = spec.with_train(train)
     preset_policy = PRESET_POLICY.get(train.preset, {})
     if "preset" in overrides and preset_policy:  # the preset's policy defaults, as in a file

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Discriminator, Field, FiniteFloat, PositiveInt, Tag, model_validator
+from pydantic import BaseModel, ConfigDict, Discriminator, Field, PositiveInt, Tag, model_validator
+
+from bsn.spec.numbers import Number
 
 TASK_NAMES = ("walk", "reach")
 
@@ -21,25 +23,29 @@ class _TaskParams(BaseModel):
     model_config = ConfigDict(extra="forbid", validate_default=True)
 
     name: str = Field(description="The task: walk or reach.")
-    control_dt: float = Field(
+    control_dt: Number = Field(
         0.02,
         gt=0,
+        le=1,
         description="Seconds of simulated time per environment step; frame_skip is control_dt over the "
         "MuJoCo timestep, rounded (at least 1).",
     )
-    timestep: float | None = Field(
-        None, gt=0, description="MuJoCo timestep in seconds (default: the model's; 0.002 for a URDF)."
+    timestep: Number | None = Field(
+        None,
+        ge=1e-4,
+        le=0.05,
+        description="MuJoCo timestep in seconds, 1e-4 to 0.05 (default: the model's; 0.002 for a URDF).",
     )
-    ctrl_cost_weight: float = Field(
+    ctrl_cost_weight: Number = Field(
         0.1,
         ge=0,
         description="Weight of the control cost: the sum of squared actions, each scaled to [-1, 1] over its "
         "actuator's control range.",
     )
-    reset_noise: float = Field(
+    reset_noise: Number = Field(
         0.1, ge=0, description="Each joint angle starts uniformly within +-reset_noise of the start pose."
     )
-    default_effort: float = Field(
+    default_effort: Number = Field(
         10.0,
         gt=0,
         description="Peak torque (N m) or force (N) of the motor bsn adds to a joint that states no effort "
@@ -57,27 +63,28 @@ class WalkTask(_TaskParams):
     """Move the base forward (+x) while staying upright; modelled on Gymnasium's Ant-v5."""
 
     name: Literal["walk"] = "walk"
-    control_dt: float = Field(
+    control_dt: Number = Field(
         0.05,
         gt=0,
+        le=1,
         description="Seconds of simulated time per environment step, 0.05 as in Ant-v5; frame_skip is "
         "control_dt over the MuJoCo timestep, rounded (at least 1).",
     )
-    ctrl_cost_weight: float = Field(
+    ctrl_cost_weight: Number = Field(
         0.05,
         ge=0,
         description="Weight of the control cost: the sum of squared actions, each scaled to [-1, 1] over its "
         "actuator's control range. 0.05 as in Gymnasium's tutorial for a quadruped in Ant-v5 (Ant's own 0.5 "
         "would cost a 12-motor robot more than the healthy reward).",
     )
-    forward_weight: float = Field(1.0, description="Reward per m/s of the base's forward (+x) velocity.")
-    healthy_reward: float = Field(1.0, description="Reward for every step the robot is healthy.")
-    healthy_z: tuple[float, float] | None = Field(
+    forward_weight: Number = Field(1.0, description="Reward per m/s of the base's forward (+x) velocity.")
+    healthy_reward: Number = Field(1.0, description="Reward for every step the robot is healthy.")
+    healthy_z: tuple[Annotated[Number, Field(ge=0)], Annotated[Number, Field(ge=0)]] | None = Field(
         None,
         description="Healthy range [low, high] of the base's height above the floor, in metres (default: "
         "0.5 to 2 times the standing height, the base's height in the start pose).",
     )
-    min_upright: float = Field(
+    min_upright: Number = Field(
         0.0,
         ge=-1,
         le=1,
@@ -100,19 +107,19 @@ class WalkTask(_TaskParams):
         "that hold. 'torque': a motor per joint, gear = the effort limit or default_effort (Ant-v5's layout). "
         "A model with its own actuators keeps them; setting this for one is an error.",
     )
-    action_scale: FiniteFloat = Field(
+    action_scale: Number = Field(
         0.25, gt=0, le=3.2, description="position: radians (metres for a slide joint) of target per unit of action."
     )
-    stiffness: FiniteFloat | None = Field(
+    stiffness: Number | None = Field(
         None,
         gt=0,
         description="position: the servos' kp in N m/rad (default: 2 x the robot's weight x its standing "
         "height, per radian: about 90 for a 12.7 kg Go1 standing 0.36 m tall, 650 for a 50 kg Spot).",
     )
-    damping: FiniteFloat | None = Field(
+    damping: Number | None = Field(
         None, ge=0, description="position: the servos' kv in N m s/rad (default: stiffness x 0.02 s)."
     )
-    default_pose: dict[str, FiniteFloat] | None = Field(
+    default_pose: dict[str, Number] | None = Field(
         None,
         description="position: joint name -> angle (rad) of the standing pose the targets centre on (default: "
         "keyframe 0 where the model has one, else the zero pose clipped into every joint's range); joints not "
@@ -133,11 +140,11 @@ class ReachTask(_TaskParams):
     end_effector: str | None = Field(
         None, description="Body that must reach the target (default: the last body of the longest chain)."
     )
-    end_effector_offset: tuple[float, float, float] = Field(
+    end_effector_offset: tuple[Number, Number, Number] = Field(
         (0.0, 0.0, 0.0), description="The reaching point in the end effector's frame (metres)."
     )
-    distance_weight: float = Field(1.0, ge=0, description="Cost per metre between the end effector and the target.")
-    success_radius: float = Field(
+    distance_weight: Number = Field(1.0, ge=0, description="Cost per metre between the end effector and the target.")
+    success_radius: Number = Field(
         0.05, gt=0, description="Distance (m) counted as reached in info['is_success']; the reward ignores it."
     )
     gravity_compensation: bool = Field(

@@ -8,6 +8,7 @@ cannot blow up time or memory (every expanded node counts against a budget), and
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -56,7 +57,7 @@ class _Builder:
         self.source = source
         self.count = 0
         self.problems: list[Problem] = []
-        self._scalars = yaml.SafeLoader("")  # only used for its scalar constructors
+        self._scalars = _Loader("")  # only used for its scalar constructors
 
     def build(self, node: yaml.Node, path: tuple, depth: int = 0):
         self.count += 1
@@ -87,6 +88,18 @@ class _Builder:
         return self._scalars.construct_object(node)
 
 
+class _Loader(yaml.SafeLoader):
+    """SafeLoader that also reads YAML 1.2 floats such as 1e-3 (YAML 1.1, PyYAML's, wants 1.0e-3 and
+    makes 1e-3 a string, which strict number fields would then refuse)."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
+    list("-+0123456789"),
+)
+
+
 class _TooBig(Exception):
     def __init__(self, node: yaml.Node):
         self.node = node
@@ -110,7 +123,9 @@ def load_yaml(path: str | Path) -> tuple[object, SourceMap]:
     except (OSError, UnicodeDecodeError) as exc:
         raise SpecError([Problem(name, 1, 1, "", f"cannot read file: {exc}")]) from None
     try:
-        root = yaml.compose(text, Loader=yaml.SafeLoader)
+        root = yaml.compose(text, Loader=_Loader)
+    except RecursionError:  # PyYAML's composer recurses once per nesting level, before our depth check
+        raise SpecError([Problem(name, 1, 1, "", f"the document nests deeper than {MAX_DEPTH} levels")]) from None
     except yaml.MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line, col = (mark.line + 1, mark.column + 1) if mark else (1, 1)

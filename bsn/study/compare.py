@@ -61,6 +61,8 @@ def parse_algos(text: str) -> list[Algo]:
             raise CompareError(
                 f"--algos {item!r}: use LABEL:SPEC.yaml or one of {', '.join('sb3-' + a for a in SB3_ALGOS)}"
             )
+    if not algos:
+        raise CompareError("--algos: nothing to run; give LABEL:SPEC.yaml or sb3-ALGO, comma-separated")
     if len({a.label for a in algos}) != len(algos):
         raise CompareError("--algos: labels must be unique")
     return algos

@@ -195,15 +195,22 @@ class Trainer:
             check, metrics = self.agent.update(self.buffer.sample(cfg.batch_size), want_metrics=want)
             self.updates += 1
             if not torch.isfinite(check):
-                raise TrainingError(
-                    f"a loss became NaN or Inf at step {self.step} (update {self.updates}); training stopped. "
-                    f"The last good checkpoint in {self.ckpt_dir} is intact; try a lower learning rate."
-                )
+                raise TrainingError(self._diverged(f"a loss became NaN or Inf at step {self.step} (update {self.updates})"))
         return metrics
+
+    def _diverged(self, what: str) -> str:
+        """The message of a run stopped by a non-finite loss: what it can come from, and what is kept."""
+        saved = sorted(self.ckpt_dir.glob("ckpt_*.pt")) if self.ckpt_dir.is_dir() else []
+        kept = f"the last checkpoint, {saved[-1]}, is intact" if saved else "no checkpoint had been saved yet"
+        return (
+            f"{what}; training stopped. It comes from the data or from a step too large: a reward or observation "
+            "that is NaN, Inf or huge (the env's reward weights, a simulation that blew up), or learning rates "
+            f"too high for these networks. {kept[0].upper() + kept[1:]}."
+        )
 
     def _log(self, metrics: dict[str, float]) -> None:
         if metrics and not self.agent.parameters_finite():
-            raise TrainingError(f"a network parameter became NaN or Inf at step {self.step}; training stopped")
+            raise TrainingError(self._diverged(f"a network parameter became NaN or Inf at step {self.step}"))
         row = {
             "step": self.step,
             "episodes": self.episodes,

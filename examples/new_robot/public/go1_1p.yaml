@@ -1,0 +1,8 @@
+# yaml-language-server: $schema=../../../specs/bsn-spec.schema.json
+# Go1 (MuJoCo Menagerie, via the playground wheel) as a bare description file: run make_bare_models.py first.
+# One tactic owning every joint (plain CrossQ): the reference for go1_9p.
+name: go1_1p
+robot: {mjcf: go1.xml, task: walk}
+train: {algorithm: crossq}
+tactics:
+  - {name: body, actuators: [".*"]}
