@@ -304,3 +304,18 @@ def test_package_level_train_is_the_trainer(write_spec, tmp_path):
         write_spec(TINY, "tiny.yaml"), steps=120, run_dir=tmp_path / "p", threads=1, progress=False, log=lambda *_: None
     )
     assert result.step == 120 and (tmp_path / "p" / "evaluations.csv").is_file()
+
+
+def test_a_resume_that_cannot_start_changes_nothing(write_spec, tmp_path):
+    """A finished run resumed with fewer steps than it has is refused, with config.json, the CSVs and
+    the checkpoints as they were; a plain resume still works after, and more steps extend it."""
+    done = run_tiny(write_spec, tmp_path, "done")
+    files = RunDir(done.run_dir)
+    before = {p: p.read_bytes() for p in (files.config_file, files.metrics_file, files.evaluations_file)}
+    with pytest.raises(TrainingError, match=r"is at step 300 already: --steps must be at least that, not 200"):
+        resume(done.run_dir, steps=200, progress=False, log=lambda *_: None)
+    assert {p: p.read_bytes() for p in before} == before
+    again = resume(done.run_dir, progress=False, log=lambda *_: None)
+    assert again.status == "finished" and again.step == 300
+    longer = resume(done.run_dir, steps=400, progress=False, log=lambda *_: None)
+    assert longer.step == 400 and [e["step"] for e in longer.evaluations][-2:] == [300, 400]

@@ -108,7 +108,6 @@ class PolicySettings(_Strict):
         "output clamped to [1e-6, 1] (the BSAC authors' code; `train.preset: paper` sets it).",
     )
 
-
     @model_validator(mode="after")
     def _check(self) -> PolicySettings:
         if not self.log_std_min < self.log_std_max:

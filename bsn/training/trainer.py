@@ -59,6 +59,7 @@ class Trainer:
         progress: bool,
         spec_text: str | None = None,
         runtime: runtimes.Runtime | None = None,
+        min_buffer_capacity: int = 0,
     ):
         self.spec, self.cfg = spec, spec.train
         self.run_dir, self.seed, self.total_steps = Path(run_dir), seed, total_steps
@@ -77,7 +78,8 @@ class Trainer:
         self.agent = BSACAgent(self.graph, obs_dim, spec.policy, self.cfg, self.runtime)
         actor = self.agent.actor
         self._centre, self._half_range = actor.centre.cpu().numpy(), actor.half_range.cpu().numpy()
-        capacity = min(self.cfg.buffer_size, total_steps)
+        # A resumed run keeps room for the transitions its checkpoint holds, whatever its new length.
+        capacity = max(min(self.cfg.buffer_size, total_steps), min_buffer_capacity)
         self.buffer = ReplayBuffer(capacity, obs_dim, self.graph.action_dim, seed=seed, device=self.device)
         self.rng = np.random.default_rng(seed)  # random warm-up actions
         self.step = self.episodes = self.updates = 0
@@ -195,7 +197,9 @@ class Trainer:
             check, metrics = self.agent.update(self.buffer.sample(cfg.batch_size), want_metrics=want)
             self.updates += 1
             if not torch.isfinite(check):
-                raise TrainingError(self._diverged(f"a loss became NaN or Inf at step {self.step} (update {self.updates})"))
+                raise TrainingError(
+                    self._diverged(f"a loss became NaN or Inf at step {self.step} (update {self.updates})")
+                )
         return metrics
 
     def _diverged(self, what: str) -> str:
@@ -457,22 +461,36 @@ def resume(
             else ""
         )
         raise TrainingError(f"{exc}{older}") from None
-    total = int(config["total_steps"])
-    if steps is not None and steps != total:
-        total = steps
-        spec = apply_overrides(spec, {"total_steps": steps})
-        config["total_steps"] = steps
-        config["spec"] = spec.model_dump(mode="json")
-        RunDir(run_dir).write_config(config)
-    if device is not None:
-        spec = apply_overrides(spec, {"device": device})
+    # Everything is checked, and the checkpoint loaded, before config.json changes: a resume that
+    # cannot start leaves the run as it was.
+    total, at = int(config["total_steps"]), int(state["step"])
+    try:
+        if steps is not None and steps != total:
+            if steps < at:
+                raise TrainingError(
+                    f"{run_dir} is at step {at:,} already: --steps must be at least that, not {steps:,}"
+                )
+            total = steps
+            spec = apply_overrides(spec, {"total_steps": steps})
+            config["total_steps"] = steps
+            config["spec"] = spec.model_dump(mode="json")
+        if device is not None:
+            spec = apply_overrides(spec, {"device": device})
+    except OverrideError as exc:
+        raise TrainingError(str(exc)) from None
     threads = config.get("threads")
-    runtime = _resolve_runtime(spec.train, total, int(state["step"]), threads, log)
-    config["runtime"] = runtime.as_dict()
-    config.setdefault("runtime_history", []).append({"from_step": int(state["step"]), **runtime.as_dict()})
-    RunDir(run_dir).write_config(config)
-    trainer = Trainer(spec, run_dir, int(config["seed"]), total, threads, progress, runtime=runtime)
+    runtime = _resolve_runtime(spec.train, total, at, threads, log)
+    stored = int(state["buffer"].get("size", 0))
+    trainer = Trainer(
+        spec, run_dir, int(config["seed"]), total, threads, progress, runtime=runtime, min_buffer_capacity=stored
+    )
     trainer.on_eval, trainer.should_stop = on_eval, should_stop
-    trainer.load_checkpoint(state)
+    try:
+        trainer.load_checkpoint(state)
+    except (RuntimeError, KeyError, ValueError) as exc:  # e.g. a checkpoint of other network sizes
+        raise TrainingError(f"{found[-1]} does not fit this run's spec: {str(exc).splitlines()[0]}") from None
+    config["runtime"] = runtime.as_dict()
+    config.setdefault("runtime_history", []).append({"from_step": at, **runtime.as_dict()})
+    RunDir(run_dir).write_config(config)
     log(f"resuming {spec.name} at step {trainer.step} of {total} -> {run_dir}")
     return trainer.run(log)
