@@ -187,6 +187,42 @@ def test_a_csv_without_the_columns_is_refused(tmp_path):
         evaluations.read(path)
 
 
+HEADER = "algo,seed,step,mean_return,std_return,returns,commit\n"
+
+
+@pytest.mark.parametrize(
+    "rows, message",
+    [
+        (
+            "a,0,10,1.0,0.0,1.000,c\na,0,10,2.0,0.0,2.000,c\n",
+            "line 3: a second row for a 0 10 (the first is on line 2)",
+        ),
+        ("a,0,10,1.0,0.0,1.000,c\na,0,10,1.0,0.0,1.000,c\n", "line 3: a second row for a 0 10"),
+        ("a,0,10,nan,0.0,1.000,c\n", "line 2: mean_return, std_return and returns must be finite numbers"),
+        ("a,0,10,1.0,0.0,inf 1.000,c\n", "line 2: mean_return, std_return and returns must be finite"),
+    ],
+)
+def test_conflicting_or_non_finite_rows_are_refused_and_export_writes_nothing(tmp_path, rows, message):
+    path = tmp_path / "E_evaluations.csv"
+    path.write_text(HEADER + rows)
+    with pytest.raises(evaluations.EvaluationsError, match=message.replace("(", r"\(").replace(")", r"\)")):
+        evaluations.read(path)
+    fresh = [evaluations.Evaluation("a", 0, 10, 5.0, 0.0, (5.0,), "c")]
+    with pytest.raises(evaluations.EvaluationsError):
+        evaluations.export(fresh, tmp_path, "E")
+    assert path.read_text() == HEADER + rows  # nothing written
+
+
+def test_a_header_only_csv_is_an_error_not_an_empty_report(tmp_path):
+    path = tmp_path / "E_evaluations.csv"
+    path.write_text(HEADER)
+    with pytest.raises(evaluations.EvaluationsError, match="no evaluations in it"):
+        load_csv(path)
+    result = CliRunner().invoke(app, ["plot", "--csv", str(path)])
+    assert result.exit_code == 1 and "no evaluations in it" in result.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["E_evaluations.csv"]  # no figure half-written
+
+
 def test_cli_export_then_plot_from_the_csv_alone(tmp_path):
     ws = tmp_path / "ws"
     _store(ws / "results.db", _study())

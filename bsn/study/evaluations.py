@@ -28,6 +28,8 @@ does not run again what is already in git.
 from __future__ import annotations
 
 import csv
+import math
+import math
 import json
 from collections.abc import Iterable
 from pathlib import Path
@@ -167,7 +169,16 @@ def read_table(path: Path, fields: tuple[str, ...], kind: str, make) -> list:
             missing = [name for name in fields if name not in (reader.fieldnames or [])]
             if missing:
                 raise EvaluationsError(f"{path}: not {kind} CSV (no column {', '.join(missing)})")
-            rows = [make(r) for r in reader]
+            rows, first_line = [], {}
+            for r in reader:
+                row = make(r)
+                if row.key in first_line:  # two rows for one key: which is right cannot be told
+                    raise EvaluationsError(
+                        f"{path}: line {reader.line_num}: a second row for {' '.join(map(str, row.key))} "
+                        f"(the first is on line {first_line[row.key]})"
+                    )
+                first_line[row.key] = reader.line_num
+                rows.append(row)
     except OSError as exc:
         raise EvaluationsError(f"{path}: {exc.strerror or exc}") from None
     except ValueError as exc:  # a number that is not one
@@ -180,6 +191,9 @@ def read_table(path: Path, fields: tuple[str, ...], kind: str, make) -> list:
 def read(path: str | Path) -> list[Evaluation]:
     def make(r: dict) -> Evaluation:
         returns = tuple(float(x) for x in r["returns"].split())
+        numbers = (float(r["mean_return"]), float(r["std_return"]), *returns)
+        if not all(math.isfinite(x) for x in numbers):
+            raise ValueError("mean_return, std_return and returns must be finite numbers")
         return Evaluation(
             r["algo"],
             int(r["seed"]),

@@ -54,8 +54,11 @@ def load_curves(db: ResultsDB, env: str, include_unfinished: bool = True) -> Cur
 
 
 def load_csv(path: str | Path) -> Curves:
-    """Curves from an ENV_evaluations.csv alone (no results.db)."""
-    return curves_of(evaluations.env_of(path), evaluations.read(path))
+    """Curves from an ENV_evaluations.csv alone (no results.db); a file without rows is an error."""
+    rows = evaluations.read(path)
+    if not rows:
+        raise evaluations.EvaluationsError(f"{path}: no evaluations in it (only a header)")
+    return curves_of(evaluations.env_of(path), rows)
 
 
 def plot(curves: Curves, out_stem: Path, title: str | None = None, reference: str | None = None) -> list[Path]:
