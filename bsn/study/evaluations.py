@@ -28,9 +28,8 @@ does not run again what is already in git.
 from __future__ import annotations
 
 import csv
-import math
-import math
 import json
+import math
 from collections.abc import Iterable
 from pathlib import Path
 from typing import NamedTuple
