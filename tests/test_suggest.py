@@ -1,5 +1,6 @@
 """`bsn suggest`: the paper's networks from Gymnasium's robots, fixtures, every shipped MJCF."""
 
+import re
 import time
 from pathlib import Path
 
@@ -165,3 +166,73 @@ def test_new_robot_workflow_suggest_validate_train(tmp_path):
         assert graph.action_dim == 8 and list(graph.action_low[:2]) == pytest.approx([-0.8, -1.5])
         result = train(spec_path, steps=120, run_dir=tmp_path / "run", threads=1, progress=False, log=lambda *_: None)
     assert result.step == 120 and result.evaluations
+
+
+def _link(name: str) -> str:
+    inertia = '<inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/>'
+    return f'<link name="{name}"><inertial><mass value="1"/>{inertia}</inertial></link>'
+
+
+def _joint(name: str, parent: str, child: str) -> str:
+    return (
+        f'<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>'
+        '<axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>'
+    )
+
+
+@pytest.mark.parametrize(
+    "body, message",
+    [
+        (
+            _link("a")
+            + _link("b")
+            + _link("c")
+            + _joint("ab", "a", "b")
+            + _joint("bc", "b", "c")
+            + _joint("ca", "c", "a"),
+            "its links form a cycle: a -> b -> c -> a",
+        ),
+        (
+            _link("a") + _link("b") + _joint("ab", "a", "b") + _joint("bb", "b", "b"),
+            "joint 'bb' connects link 'b' to itself",
+        ),
+        (_link("a") + _link("b") + _link("b") + _joint("ab", "a", "b"), "two links are named 'b'"),
+        (
+            _link("a") + _link("b") + _link("c") + _joint("j", "a", "b") + _joint("j", "b", "c"),
+            "two joints are named 'j'",
+        ),
+        (
+            _link("a") + _link("b") + _link("c") + _joint("ab", "a", "b") + _joint("cb", "c", "b"),
+            "link 'b' is the child of two joints, 'ab' and 'cb'",
+        ),
+        (_link("a") + _joint("ax", "a", "x"), "joint 'ax' names link 'x', which does not exist"),
+    ],
+    ids=["cycle", "self-loop", "two links", "two joints", "two parents", "unknown link"],
+)
+def test_a_urdf_that_is_not_a_tree_is_refused_by_suggest_validate_and_the_tasks(tmp_path, body, message):
+    from bsn.errors import RobotModelError
+    from bsn.robots.urdf_model import load_urdf
+    from bsn.spec.tasks import ReachTask
+    from bsn.tasks.model import build
+
+    path = tmp_path / "bad.urdf"
+    path.write_text(f'<robot name="r">{body}</robot>')
+    for attempt in (lambda: suggest(urdf=path), lambda: load_urdf(path), lambda: build(path, ReachTask())):
+        with pytest.raises(RobotModelError, match=re.escape(message)):
+            attempt()
+
+
+def test_an_empty_urdf_and_a_2000_link_chain(tmp_path):
+    from bsn.errors import RobotModelError
+
+    empty = tmp_path / "empty.urdf"
+    empty.write_text("")
+    with pytest.raises(RobotModelError, match="the file is empty"):
+        suggest(urdf=empty)
+    chain = tmp_path / "chain.urdf"
+    links = "".join(_link(f"l{i}") for i in range(2001))
+    chain.write_text(
+        f'<robot name="c">{links}{"".join(_joint(f"j{i}", f"l{i}", f"l{i + 1}") for i in range(2000))}</robot>'
+    )
+    text = suggest(urdf=chain)  # walked iteratively: no RecursionError
+    assert "2000 actuators in 2000 tactics" in text and "parents: [l1999]" in text

@@ -130,7 +130,22 @@ def _children(groups: list[_Group], g: _Group) -> list[_Group]:
 
 
 def _subtree_size(groups: list[_Group], g: _Group) -> int:
-    return len(g.actuators) + sum(_subtree_size(groups, c) for c in _children(groups, g))
+    """Actuators in g's subtree (iteratively: a 2,000-link chain must not exhaust Python's stack)."""
+    kids = _children_map(groups)
+    total, stack = 0, [g]
+    while stack:
+        node = stack.pop()
+        total += len(node.actuators)
+        stack.extend(kids.get(id(node), []))
+    return total
+
+
+def _children_map(groups: list[_Group]) -> dict[int, list[_Group]]:
+    kids: dict[int, list[_Group]] = {}
+    for c in groups:
+        if c.parent is not None:
+            kids.setdefault(id(c.parent), []).append(c)
+    return kids
 
 
 def _handle_roots(groups: list[_Group], tree: _Tree, roots: str) -> None:
@@ -201,15 +216,14 @@ def _reduce_to(groups: list[_Group], n: int, tree: _Tree) -> None:
 
 
 def _dfs_order(groups: list[_Group]) -> list[_Group]:
+    """Pre-order, children by first actuator, with an explicit stack (no recursion limit)."""
+    kids = _children_map(groups)
     out: list[_Group] = []
-
-    def visit(g):
+    stack = sorted((g for g in groups if g.parent is None), key=lambda g: g.actuators[0], reverse=True)
+    while stack:
+        g = stack.pop()
         out.append(g)
-        for c in sorted(_children(groups, g), key=lambda c: c.actuators[0]):
-            visit(c)
-
-    for r in sorted((g for g in groups if g.parent is None), key=lambda g: g.actuators[0]):
-        visit(r)
+        stack.extend(sorted(kids.get(id(g), []), key=lambda c: c.actuators[0], reverse=True))
     return out
 
 

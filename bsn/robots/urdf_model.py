@@ -48,8 +48,13 @@ def read_urdf_xml(path: str | Path):
             raise RobotModelError(f"{path}: cannot load URDF: {exc}") from None
         # Decoded here, so the declaration (whose encoding the bytes may not fit) goes.
         data = re.sub(r"^\s*<\?xml[^>]*\?>", "", path.read_bytes().decode("utf-8", errors="replace").lstrip("\ufeff"))
+        if not data.strip():
+            raise RobotModelError(f"{path}: cannot load URDF: the file is empty") from None
         parser = etree.XMLParser(recover=True, resolve_entities=False, no_network=True)
-        root = etree.fromstring(data.encode(), parser)
+        try:
+            root = etree.fromstring(data.encode(), parser)
+        except etree.XMLSyntaxError:
+            root = None
         if root is None:
             raise RobotModelError(f"{path}: cannot load URDF: {exc}") from None
         recovered = f"{path}: not well-formed XML ({exc}); read as ROS, pybullet and MuJoCo read it"
@@ -66,7 +71,49 @@ def read_urdf_xml(path: str | Path):
     if recovered:
         _drop_unbound_prefixes(root)
         warnings.warn(recovered, stacklevel=3)
+    _check_tree(root, path)
     return root
+
+
+def _check_tree(root, path: Path) -> None:
+    """Refuse what is not a kinematic tree (ROS's urdfdom and pybullet refuse it too): two links or
+    two joints of one name, a joint naming a link that does not exist or itself as parent and child,
+    a link with two parent joints, and a cycle of links."""
+    links = [link.get("name") for link in root.findall("link")]
+    for kind, names in (("link", links), ("joint", [j.get("name") for j in root.findall("joint")])):
+        seen: set[str] = set()
+        for name in names:
+            if name in seen:
+                raise RobotModelError(f"{path}: cannot load URDF: two {kind}s are named {name!r}")
+            seen.add(name)
+    known, parent_of = set(links), {}
+    for joint in root.findall("joint"):
+        name = joint.get("name")
+        ends = [joint.find(end).get("link") if joint.find(end) is not None else None for end in ("parent", "child")]
+        missing = [end for end in ends if end not in known]
+        if missing:
+            raise RobotModelError(
+                f"{path}: cannot load URDF: joint {name!r} names link {missing[0]!r}, which does not exist"
+            )
+        parent, child = ends
+        if parent == child:
+            raise RobotModelError(f"{path}: cannot load URDF: joint {name!r} connects link {child!r} to itself")
+        if child in parent_of:
+            raise RobotModelError(
+                f"{path}: cannot load URDF: link {child!r} is the child of two joints, "
+                f"{parent_of[child][0]!r} and {name!r}: a URDF is a tree"
+            )
+        parent_of[child] = (name, parent)
+    for start in links:  # every link must reach a root by walking up: otherwise it sits on a cycle
+        walked, link = [start], start
+        while link in parent_of:
+            link = parent_of[link][1]
+            if link in walked:
+                loop = walked[walked.index(link) :] + [link]
+                raise RobotModelError(
+                    f"{path}: cannot load URDF: its links form a cycle: {' -> '.join(reversed(loop))}"
+                )
+            walked.append(link)
 
 
 def _xacro_line(root) -> int | None:
