@@ -315,7 +315,7 @@ def codegen(
 def export(
     run_dir: Annotated[Path, typer.Argument(help="A training run directory.")],
     output: Annotated[Path, typer.Option("-o", "--output", help="Output file.")],
-    format: Annotated[str, typer.Option("--format", help="onnx or torchscript.")] = "onnx",
+    format: Annotated[str, typer.Option("--format", help="onnx, or pt2 (torch.export).")] = "onnx",
 ) -> None:
     """Export the deterministic policy of a run's newest checkpoint: observation in, env-unit action out."""
     from bsn.runs.export import export_policy

@@ -42,14 +42,17 @@ def test_onnx_matches_torch(run_dir, tmp_path):
     assert np.abs(onnx_action - reference).max() <= 1e-5
 
 
-def test_torchscript_matches_torch(run_dir, tmp_path):
+def test_pt2_matches_torch_at_any_batch_size(run_dir, tmp_path):
     from bsn.runs.inference import load_policy
 
-    result = runner.invoke(app, ["export", str(run_dir), "--format", "torchscript", "-o", str(tmp_path / "p.pt")])
+    result = runner.invoke(app, ["export", str(run_dir), "--format", "pt2", "-o", str(tmp_path / "p.pt2")])
     assert result.exit_code == 0, result.output
-    obs = torch.randn(5, 17)
-    scripted = torch.jit.load(str(tmp_path / "p.pt"))
-    assert torch.allclose(scripted(obs), load_policy(run_dir).deterministic(obs), atol=1e-5)
+    exported = torch.export.load(str(tmp_path / "p.pt2")).module()
+    for batch in (1, 5, 64):
+        obs = torch.randn(batch, 17)
+        assert torch.allclose(exported(obs), load_policy(run_dir).deterministic(obs), atol=1e-5)
+    old = runner.invoke(app, ["export", str(run_dir), "--format", "torchscript", "-o", str(tmp_path / "p.pt")])
+    assert old.exit_code == 1 and "replaced by pt2" in old.stderr
 
 
 def test_export_errors(tmp_path, run_dir):
