@@ -319,3 +319,59 @@ def test_a_resume_that_cannot_start_changes_nothing(write_spec, tmp_path):
     assert again.status == "finished" and again.step == 300
     longer = resume(done.run_dir, steps=400, progress=False, log=lambda *_: None)
     assert longer.step == 400 and [e["step"] for e in longer.evaluations][-2:] == [300, 400]
+
+
+@pytest.mark.parametrize("signum", ["SIGINT", "SIGTERM"])
+@pytest.mark.parametrize("where", ["the buffer write", "the update"])
+def test_a_signal_inside_a_step_stops_between_steps_and_resumes_exactly(
+    write_spec, tmp_path, monkeypatch, signum, where
+):
+    """Ctrl-C or SIGTERM landing mid-step (after the transition is stored but before the step counts,
+    or between the critic and the actor step) is held until the step is over: the checkpoint is of a
+    state between two steps, and the resumed run equals the run straight through."""
+    import os
+    import signal
+
+    from bsn.training import update as updates
+    from bsn.training.buffer import ReplayBuffer
+
+    straight = run_tiny(write_spec, tmp_path, "straight")
+    sent = []
+
+    def send_once():
+        if not sent:
+            sent.append(1)
+            os.kill(os.getpid(), getattr(signal, signum))
+
+    if where == "the buffer write":
+        real_add = ReplayBuffer.add
+
+        def add(self, *args):
+            real_add(self, *args)
+            if self.size == 220:
+                send_once()
+
+        monkeypatch.setattr(ReplayBuffer, "add", add)
+    else:
+        real_critic_step = updates.EagerSteps.critic_step
+        calls = []
+
+        def critic_step(self, objective):
+            out = real_critic_step(self, objective)
+            calls.append(1)
+            if len(calls) == 121:  # the update of step 220 (updates start at step 100)
+                send_once()
+            return out
+
+        monkeypatch.setattr(updates.EagerSteps, "critic_step", critic_step)
+    previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    try:
+        stopped = run_tiny(write_spec, tmp_path, "resumed")
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert sent and stopped.status == "interrupted" and stopped.step == 220
+    monkeypatch.undo()
+    resumed = resume(tmp_path / "resumed", progress=False, log=lambda *_: None)
+    assert resumed.step == 300
+    assert rows_without_time(straight.run_dir / "metrics.csv") == rows_without_time(resumed.run_dir / "metrics.csv")
+    assert read_csv(straight.run_dir / "evaluations.csv") == read_csv(resumed.run_dir / "evaluations.csv")

@@ -30,6 +30,7 @@ from bsn.training.agent import BSACAgent
 from bsn.training.buffer import ReplayBuffer
 from bsn.training.evaluation import EVAL_SEED_OFFSET, evaluate, evaluation_record, evaluation_row
 from bsn.training.progress import Progress
+from bsn.training.signals import HeldSignals
 
 
 class TrainingError(Exception):
@@ -109,11 +110,14 @@ class Trainer:
         bar = Progress(self.total_steps, self.step, enabled=self.progress)
         compile_pending = self.runtime.compile  # say why the first update stalls
         try:
-            with bar:
+            # Ctrl-C and SIGTERM are held until the step under way is over (HeldSignals), so a stop's
+            # checkpoint holds a state between two steps and the resumed run continues exactly.
+            with bar, HeldSignals() as signals:
                 if self._evaluation_missed():
                     self.eval_log.truncate_after(self.step - 1)  # a row the interrupted one wrote
                     self._evaluate()
                 while self.step < self.total_steps:
+                    signals.deliver()
                     if self.should_stop is not None and self.should_stop():
                         raise KeyboardInterrupt
                     self._env_step()
