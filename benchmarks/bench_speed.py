@@ -19,6 +19,9 @@ Part 2: time of one update for walker2d_5p (separate and shared trunks, and the 
 trunk with 32-wide heads) against walker2d_1p, beside the ratio of their floating-point operations (counted by
 torch.utils.flop_counter on the same update, eagerly), in eager and compiled mode.
 Part 3: float32 against bfloat16 matmuls at 1024x1024, where the matmuls dominate.
+Part 4: CrossQ on Hopper-v5: bsn's `train.algorithm: crossq` (specs/crossq/hopper_1p_crossq.yaml with
+no speed flags) against sb3-contrib's CrossQ with the same critic width (--crossq-widths, default
+256 512 1024), both with a 256x256 actor, batch 256, UTD 1, steps/s after warm-up, interleaved.
 """
 
 from __future__ import annotations
@@ -65,6 +68,32 @@ class BsnRunner:
 
     def run(self, steps: int) -> None:
         self.trainer.advance(steps)
+
+
+class Sb3CrossQRunner:
+    """sb3-contrib's CrossQ with `width`-wide critics (its defaults otherwise: lr 1e-3, policy delay 3,
+    batch renorm in actor and critics), advanced by repeated learn() calls."""
+
+    def __init__(self, width: int, device: str):
+        import gymnasium as gym
+        from sb3_contrib import CrossQ
+
+        self.model = CrossQ(
+            "MlpPolicy",
+            gym.make("Hopper-v5"),
+            learning_starts=WARMUP,
+            batch_size=256,
+            seed=0,
+            device=device,
+            policy_kwargs={"net_arch": {"pi": [256, 256], "qf": [width, width]}},
+        )
+        start = time.perf_counter()
+        self.run(WARMUP)
+        self.warmup_s, self.first_update_s = time.perf_counter() - start, 0.0
+        self.run(20)
+
+    def run(self, steps: int) -> None:
+        self.model.learn(steps, reset_num_timesteps=False)
 
 
 class Sb3Runner:
@@ -167,7 +196,8 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--device", default="cpu", choices=["cpu", "cuda"])
     parser.add_argument("--emulated-bf16", action="store_true", help="time bf16 rows even where bf16 is emulated")
-    parser.add_argument("--part", type=int, nargs="*", default=[1, 2, 3], help="which parts to run")
+    parser.add_argument("--part", type=int, nargs="*", default=[1, 2, 3, 4], help="which parts to run")
+    parser.add_argument("--crossq-widths", type=int, nargs="*", default=[256, 512, 1024], help="part 4's critic widths")
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
 
@@ -186,6 +216,8 @@ def main() -> None:
         part2(args, device, bf16)
     if 3 in args.part and bf16:
         part3(args, device)
+    if 4 in args.part:
+        part4(args, device)
 
 
 def part1(args, device: str, bf16: bool) -> None:
@@ -232,6 +264,30 @@ def part1(args, device: str, bf16: bool) -> None:
             paid = max(r.first_update_s for r in same if r.trainer.spec.name == name)
             breakeven = f"{paid / saved:,.0f} updates" if saved > 0 else "never (no faster)"
             print(f"break-even of {label} against eager float32: {breakeven} ({paid:.1f} s to compile)")
+
+
+def part4(args, device: str) -> None:
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        runners: dict[str, object] = {}
+        for width in args.crossq_widths:
+            runners[f"SB3 CrossQ {width}"] = Sb3CrossQRunner(width, device)
+            runners[f"bsn crossq {width}"] = BsnRunner(
+                "crossq/hopper_1p_crossq", Path(tmp), f"crossq {width}", device, critic_hidden=[width, width]
+            )
+        rates = steps_per_second(runners, args.steps, args.chunk)
+    print("\n| Hopper-v5 CrossQ, critics W x W, actor 256x256 | steps/s | bsn vs SB3 at W | 100,000-step run |")
+    print("|---|---:|---:|---:|")
+    for width in args.crossq_widths:
+        sb3, ours = rates[f"SB3 CrossQ {width}"], rates[f"bsn crossq {width}"]
+        for name, rate in ((f"SB3 CrossQ {width}", sb3), (f"bsn crossq {width}", ours)):
+            whole = whole_run_seconds(runners[name], rate)
+            ratio = f"{ours / sb3:.2f}x" if name.startswith("bsn") else ""
+            print(f"| {name} | {rate:.0f} | {ratio} | {whole / 60:.1f} min |")
+    for width in args.crossq_widths:
+        r = runners[f"bsn crossq {width}"].runtime
+        print(f"bsn crossq {width}: {'compiled' if r.compile else 'eager'} {r.precision} (no speed flags)")
 
 
 def part2(args, device: str, bf16: bool) -> None:
