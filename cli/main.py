@@ -93,6 +93,16 @@ def _headless_gl() -> None:
     os.environ.setdefault("MUJOCO_GL", "egl")
 
 
+def _one_line_warnings() -> None:
+    """Warnings as one line, 'warning: message', without the Python source line Python adds."""
+    import warnings
+
+    warnings.formatwarning = lambda message, category, *args, **kwargs: f"warning: {message}\n"
+
+
+_one_line_warnings()
+
+
 @app.command()
 def validate(
     specs: Annotated[list[Path], typer.Argument(help="Spec files to check.")],
@@ -225,9 +235,7 @@ def train(
     ] = None,
     eval_every: Annotated[int | None, typer.Option(min=1, help="Environment steps between evaluations.")] = None,
     eval_episodes: Annotated[int | None, typer.Option(min=1, help="Deterministic episodes per evaluation.")] = None,
-    checkpoint_every: Annotated[
-        int | None, typer.Option(min=1, help="Environment steps between checkpoints.")
-    ] = None,
+    checkpoint_every: Annotated[int | None, typer.Option(min=1, help="Environment steps between checkpoints.")] = None,
     set_: Annotated[list[str] | None, typer.Option("--set", help="Override a train field: train.KEY=VALUE.")] = None,
     resume: Annotated[Path | None, typer.Option(help="Continue the run in this directory.")] = None,
     device: Annotated[

@@ -691,3 +691,12 @@ def _kill_group(proc):
     except ProcessLookupError:  # the group is gone
         pass
     proc.wait()
+
+
+def test_a_spec_of_a_model_file_is_refused_with_what_to_do(tmp_path):
+    from bsn.study.compare import CompareError, parse_algos, plan
+    from conftest import ROOT
+
+    spec = ROOT / "examples" / "new_robot" / "quadruped_walk.yaml"
+    with pytest.raises(CompareError, match="its robot is a urdf file with a task, not a Gymnasium env"):
+        plan("Hopper-v5", parse_algos(f"q:{spec}"), [0], 100, 50, 1, tmp_path, 1)

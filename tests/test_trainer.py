@@ -375,3 +375,33 @@ def test_a_signal_inside_a_step_stops_between_steps_and_resumes_exactly(
     assert resumed.step == 300
     assert rows_without_time(straight.run_dir / "metrics.csv") == rows_without_time(resumed.run_dir / "metrics.csv")
     assert read_csv(straight.run_dir / "evaluations.csv") == read_csv(resumed.run_dir / "evaluations.csv")
+
+
+def test_a_run_goes_only_into_a_new_or_empty_folder(write_spec, tmp_path):
+    busy = tmp_path / "busy"
+    busy.mkdir()
+    (busy / "notes.txt").write_text("mine")
+    with pytest.raises(TrainingError, match="holds other files: give a new or an empty folder"):
+        run_tiny(write_spec, tmp_path, "busy")
+    assert sorted(p.name for p in busy.iterdir()) == ["notes.txt"]
+    (tmp_path / "afile").write_text("")
+    with pytest.raises(TrainingError, match="is a file, not a folder"):
+        run_tiny(write_spec, tmp_path, "afile")
+    (tmp_path / "empty").mkdir()
+    assert run_tiny(write_spec, tmp_path, "empty", steps=120).status == "finished"
+
+
+def test_more_threads_than_cores_warns(write_spec, tmp_path):
+    from bsn.training import runtime
+
+    messages = []
+    train(
+        write_spec(TINY, "tiny.yaml"),
+        steps=110,
+        run_dir=tmp_path / "t",
+        threads=runtime.usable_cores() + 1,
+        progress=False,
+        log=messages.append,
+    )
+    assert any(m.startswith(f"warning: {runtime.usable_cores() + 1} threads on") for m in messages)
+    torch.set_num_threads(1)

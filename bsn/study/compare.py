@@ -105,6 +105,12 @@ def plan(
         what = {"eval_every": eval_every, "eval_episodes": eval_episodes}
         if algo.spec_path is not None:
             spec = bsn.load_spec(algo.spec_path)
+            if spec.robot.env is None:
+                kind = "urdf" if spec.robot.urdf is not None else "mjcf"
+                raise CompareError(
+                    f"{algo.spec_path}: its robot is a {kind} file with a task, not a Gymnasium env; bsn compare runs "
+                    "env specs (train this one with bsn train, a seed per run)"
+                )
             if spec.robot.env != env:
                 raise CompareError(f"{algo.spec_path}: its robot is {spec.robot.env!r}, not --env {env}")
             try:

@@ -389,6 +389,15 @@ def train(
         raise TrainingError(
             f"{run_dir} already holds a run; continue it with --resume {run_dir} or pick another --run-dir"
         )
+    if run_dir.exists() and not run_dir.is_dir():
+        raise TrainingError(f"{run_dir} is a file, not a folder: pick another --run-dir")
+    if run_dir.is_dir() and any(run_dir.iterdir()):  # a run's files would mix with what is there
+        raise TrainingError(f"{run_dir} holds other files: give a new or an empty folder as --run-dir")
+    if threads is not None and threads > runtimes.usable_cores():
+        log(
+            f"warning: {threads} threads on {runtimes.usable_cores()} usable cores: threads that share a core "
+            "slow every update down; fewer is faster"
+        )
     if threads is None:  # the cores other processes leave free: more threads than cores is the costly mistake
         threads, why = runtimes.threads_per_worker(1)
         if threads < runtimes.usable_cores():
