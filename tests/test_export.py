@@ -143,3 +143,29 @@ def test_a_missing_extra_is_one_line_naming_it(run_dir, tmp_path, monkeypatch, a
     assert result.exit_code == 1
     assert f"pip install 'bsn[{extra}]'" in result.stderr and len(result.stderr.strip().splitlines()) == 1
     assert result.exception is None or isinstance(result.exception, SystemExit)
+
+
+def test_a_crossq_run_evaluates_exports_and_loads_into_codegen(tmp_path):
+    """The factorized actor is the same under CrossQ: eval, ONNX export and the codegen module work
+    on a crossq run's checkpoint as on a SAC run's."""
+    ort = pytest.importorskip("onnxruntime")
+    from bsn.runs.inference import load_policy
+    from bsn.training.trainer import train
+
+    spec = bsn.spec.apply_overrides(
+        bsn.load_spec(SPECS / "walker2d_5p.yaml"),
+        {"algorithm": "crossq", "random_steps": 50, "learning_starts": 64, "batch_size": 32, "eval_every": 100},
+    )
+    spec.policy.hidden = [32, 32]
+    out = tmp_path / "crossq"
+    train(spec, steps=100, run_dir=out, threads=1, progress=False, log=lambda *_: None)
+    assert runner.invoke(app, ["eval", str(out), "--episodes", "2"]).exit_code == 0
+    result = runner.invoke(app, ["export", str(out), "--format", "onnx", "-o", str(tmp_path / "p.onnx")])
+    assert result.exit_code == 0, result.output
+    obs = np.random.default_rng(0).standard_normal((8, 17)).astype(np.float32)
+    (action,) = ort.InferenceSession(str(tmp_path / "p.onnx")).run(None, {"obs": obs})
+    policy = load_policy(out)
+    with torch.no_grad():
+        assert np.abs(action - policy.deterministic(torch.as_tensor(obs)).numpy()).max() <= 1e-5
+    module = tmp_path / "actor.py"
+    assert runner.invoke(app, ["codegen", str(SPECS / "walker2d_5p.yaml"), "-o", str(module)]).exit_code == 0
