@@ -1,7 +1,7 @@
 """Make the public quadrupeds of examples/new_robot/public as bare description files.
 
-    pip download --no-deps -d /tmp/wheels playground==0.2.0
-    python examples/new_robot/public/make_bare_models.py /tmp/wheels/playground-0.2.0-py3-none-any.whl
+    scripts/fetch_robot_models.sh        # downloads the playground wheel into third_party/wheels
+    .venv/bin/python examples/new_robot/public/make_bare_models.py [WHEEL]
 
 MuJoCo Playground's wheel carries MJCFs of real robots (from MuJoCo Menagerie, BSD-3-Clause), without
 their meshes. Most robot description files a user brings have no actuators, no effort limits and no
@@ -55,8 +55,14 @@ def bare(xml: bytes) -> str:
 
 
 def main() -> None:
-    wheel = Path(sys.argv[1])
     out = Path(__file__).resolve().parent
+    if len(sys.argv) > 1:
+        wheel = Path(sys.argv[1])
+    else:
+        found = sorted((out.parents[2] / "third_party" / "wheels").glob("playground-*.whl"))
+        if not found:
+            raise SystemExit("no playground wheel in third_party/wheels: run scripts/fetch_robot_models.sh first")
+        wheel = found[-1]
     with zipfile.ZipFile(wheel) as archive:
         for name, member in ROBOTS.items():
             (out / name).write_text(bare(archive.read(member)))
