@@ -101,3 +101,25 @@ def test_a_unit_dead_over_the_whole_batch_gives_finite_gradients():
     out.sum().backward()
     assert torch.isfinite(x.grad).all()
     assert torch.isfinite(ours.scale.grad).all() and torch.isfinite(ours.bias.grad).all()
+
+
+def test_a_batch_far_from_the_running_statistics_is_clipped_by_r_max_and_d_max():
+    """After the warm-up, a batch 50 standard deviations off (d clipped at d_max) and one 10 times as
+    spread (r clipped at r_max) normalise as the reference does."""
+    ours, refs = _pair()
+    g = torch.Generator().manual_seed(3)
+    warm = [torch.randn(N, BATCH, FEATURES, generator=g) for _ in range(WARMUP + 1)]
+    far = [torch.randn(N, BATCH, FEATURES, generator=g) + 50.0, torch.randn(N, BATCH, FEATURES, generator=g) * 10.0]
+    for x in warm + far:
+        (out, grad), (ref_out, ref_grad) = _train_step(ours, refs, x)
+        torch.testing.assert_close(out, ref_out, rtol=1e-5, atol=1e-4)
+        torch.testing.assert_close(grad, ref_grad, rtol=1e-4, atol=1e-5)
+    clipped = EnsembleBatchRenorm(N, FEATURES, momentum=0.1, warmup_steps=WARMUP, d_max=1e9, r_max=1e9)
+    clipped.load_state_dict(ours.state_dict())
+    x = torch.randn(N, BATCH, FEATURES, generator=g) + 50.0
+    assert (clipped(x, train=True)[0] - ours(x, train=True)[0]).abs().max() > 1.0  # the bounds bind here
+
+
+def test_the_running_statistics_and_the_pass_count_are_saved():
+    keys = set(EnsembleBatchRenorm(N, FEATURES).state_dict())
+    assert {"running_mean", "running_var", "steps", "scale", "bias"} <= keys

@@ -116,3 +116,33 @@ def test_a_spec_name_must_be_one_plain_folder_name(write_spec, name):
         write_spec, f"name: {name!r}\nrobot: {{env: Hopper-v5}}\ntactics: [{{name: a, actuators: [0]}}]\n"
     )
     assert "cannot name a run folder" in problems["name"]
+
+
+def test_crossq_defaults_and_an_override_of_the_algorithm_brings_the_new_ones(write_spec):
+    from bsn.spec import apply_overrides
+    from bsn.spec.models import CROSSQ_CRITIC_WIDTH
+
+    base = "name: h\nrobot: {env: Hopper-v5}\ntactics: [{name: a, actuators: ['0..2']}]\n"
+    crossq = load_spec(write_spec(base + "train: {algorithm: crossq, gamma: 0.98}\n"))
+    cfg = crossq.train
+    assert (cfg.actor_lr, cfg.critic_lr, cfg.alpha_lr, tuple(cfg.adam_betas), cfg.policy_delay) == (
+        1e-3,
+        1e-3,
+        1e-3,
+        (0.5, 0.999),
+        3,
+    )
+    assert cfg.critic_hidden == [CROSSQ_CRITIC_WIDTH] * 2 == [256, 256]
+    renorm = cfg.batch_renorm
+    assert (renorm.momentum, renorm.eps, renorm.warmup_steps, renorm.r_max, renorm.d_max) == (0.01, 1e-3, 100_000, 3, 5)
+    # Defaults an algorithm or preset brought do not count as written: overriding it brings the new one's.
+    sac = apply_overrides(crossq, ["train.algorithm=sac"]).train
+    assert (sac.actor_lr, tuple(sac.adam_betas), sac.policy_delay, sac.critic_hidden) == (
+        3e-4,
+        (0.9, 0.999),
+        1,
+        [256, 256],
+    )
+    assert sac.gamma == 0.98  # what the spec wrote stays
+    paper = load_spec(write_spec(base + "train: {preset: paper}\n", "paper.yaml"))
+    assert not apply_overrides(paper, ["train.preset=sac"]).train.value_network

@@ -82,26 +82,35 @@ def test_same_seed_gives_identical_metrics(write_spec, tmp_path):
 
 
 @pytest.mark.parametrize(
-    "compiled, algorithm", [(False, "sac"), (True, "sac"), (False, "crossq")], ids=["eager", "compiled", "crossq"]
+    "compiled, algorithm, stop_at",
+    [(False, "sac", 220), (True, "sac", 220), (False, "crossq", 220), (False, "crossq", 249)],
+    ids=["eager", "compiled", "crossq", "crossq-before-a-log-step"],
 )
-def test_interrupted_and_resumed_equals_straight_through(write_spec, tmp_path, monkeypatch, compiled, algorithm):
-    """CrossQ also carries its batch-renorm statistics and the policy-delay counter across the stop
-    (its 120th update, at step 220, is an actor step; a counter restarted at 0 would shift them)."""
+def test_interrupted_and_resumed_equals_straight_through(
+    write_spec, tmp_path, monkeypatch, compiled, algorithm, stop_at
+):
+    """CrossQ also carries across the stop its batch-renorm statistics with their pass count (a warm-up
+    of 50 passes, so the renorm correction is on when it stops), the policy-delay counter (121 updates,
+    steps 100-220, by a stop at 220: a counter restarted at 0 would shift the actor steps by one) and
+    the last actor step's metrics (a stop at 249, after the 150th update, an actor step: step 250's row
+    logs update 151, which has none, and reports the 150th's)."""
     overrides = (["train.compile=true"] if compiled else []) + [f"train.algorithm={algorithm}"]
+    if algorithm == "crossq":
+        overrides.append("train.batch_renorm={warmup_steps: 50}")
     messages = []
     straight = run_tiny(write_spec, tmp_path, "straight", overrides=overrides, log=messages.append)
     assert any("compiling the update" in m for m in messages) == compiled
     assert not any("torch.compile failed" in m for m in messages)
     original = Trainer._env_step
 
-    def interrupt_at_220(self):
-        if self.step == 220:  # mid-episode, between checkpoints: Ctrl-C
+    def interrupt(self):
+        if self.step == stop_at:  # mid-episode, between checkpoints: Ctrl-C
             raise KeyboardInterrupt
         original(self)
 
-    monkeypatch.setattr(Trainer, "_env_step", interrupt_at_220)
+    monkeypatch.setattr(Trainer, "_env_step", interrupt)
     stopped = run_tiny(write_spec, tmp_path, "resumed", overrides=overrides)
-    assert stopped.status == "interrupted" and stopped.step == 220
+    assert stopped.status == "interrupted" and stopped.step == stop_at
     monkeypatch.setattr(Trainer, "_env_step", original)
     resumed = resume(tmp_path / "resumed", progress=False, log=lambda *_: None)
     assert resumed.step == 300

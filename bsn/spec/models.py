@@ -150,8 +150,9 @@ TRAIN_PRESETS: dict[str, dict[str, Any]] = {
 
 
 # Values each algorithm gives to train fields that the spec leaves out (a preset's come first).
-# CrossQ (Bhatt et al., ICLR 2024): lr 1e-3 and Adam beta1 0.5 for every optimiser, the actor and
-# temperature stepped every third critic step; the critic width is bsn's CPU choice (README: CrossQ).
+# CrossQ (Bhatt et al., ICLR 2024): lr 1e-3 and Adam beta1 0.5 for every optimiser (the paper's; sb3-contrib
+# keeps the temperature's at 0.9), the actor and temperature stepped every third critic step; the critic
+# width is bsn's CPU choice (README: CrossQ).
 CROSSQ_CRITIC_WIDTH = 256
 ALGORITHM_DEFAULTS: dict[str, dict[str, Any]] = {
     "sac": {},
@@ -280,15 +281,20 @@ class TrainConfig(_Strict):
     checkpoint_every: PositiveInt = Field(25_000, description="Environment steps between checkpoints.")
     save_buffer: bool = Field(True, description="Keep the replay buffer in checkpoints (exact resume).")
 
-    @model_validator(mode="before")
+    @model_validator(mode="wrap")
     @classmethod
-    def _apply_preset(cls, data: Any) -> Any:
-        if isinstance(data, dict):
-            preset, algorithm = data.get("preset", "sac"), data.get("algorithm", "sac")
-            preset_defaults = TRAIN_PRESETS.get(preset, {}) if isinstance(preset, str) else {}
-            algorithm_defaults = ALGORITHM_DEFAULTS.get(algorithm, {}) if isinstance(algorithm, str) else {}
-            data = {**preset_defaults, **algorithm_defaults, **data}
-        return data
+    def _apply_preset(cls, data: Any, handler) -> Any:
+        """The preset's and the algorithm's defaults fill the fields the data leaves out; they do not
+        count as set (`model_fields_set` stays what was written), so an override of `preset` or
+        `algorithm` (`--set`) brings the new one's defaults instead of keeping the old one's."""
+        if not isinstance(data, dict):
+            return handler(data)
+        preset, algorithm = data.get("preset", "sac"), data.get("algorithm", "sac")
+        preset_defaults = TRAIN_PRESETS.get(preset, {}) if isinstance(preset, str) else {}
+        algorithm_defaults = ALGORITHM_DEFAULTS.get(algorithm, {}) if isinstance(algorithm, str) else {}
+        model = handler({**preset_defaults, **algorithm_defaults, **data})
+        object.__setattr__(model, "__pydantic_fields_set__", set(data) & set(cls.model_fields))
+        return model
 
     @model_validator(mode="after")
     def _check(self) -> TrainConfig:

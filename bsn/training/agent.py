@@ -187,6 +187,9 @@ class BSACAgent(nn.Module):
             "actor_opt": self.actor_opt.state_dict(),
             "critic_opt": self.critic_opt.state_dict(),
             "updates": self.updates,
+            # what the metrics of updates without an actor step report (CrossQ), so a resumed run logs
+            # what the run straight through does
+            "last_actor_step": self._last_actor_step,
         }
 
     def load_training_state(self, state: dict) -> None:
@@ -197,6 +200,7 @@ class BSACAgent(nn.Module):
         self.actor_opt.load_state_dict(actor_opt)
         self.critic_opt.load_state_dict(state["critic_opt"])
         self.updates = int(state.get("updates", 0))  # older checkpoints: SAC, no policy delay to keep
+        self._last_actor_step = state.get("last_actor_step")
 
     def parameters_finite(self) -> bool:
         return all(bool(torch.isfinite(p).all()) for p in self.parameters())
