@@ -70,40 +70,23 @@ class BsnRunner:
         self.trainer.advance(steps)
 
 
-class Sb3CrossQRunner:
-    """sb3-contrib's CrossQ with `width`-wide critics (its defaults otherwise: lr 1e-3, policy delay 3,
-    batch renorm in actor and critics), advanced by repeated learn() calls."""
-
-    def __init__(self, width: int, device: str):
-        import gymnasium as gym
-        from sb3_contrib import CrossQ
-
-        self.model = CrossQ(
-            "MlpPolicy",
-            gym.make("Hopper-v5"),
-            learning_starts=WARMUP,
-            batch_size=256,
-            seed=0,
-            device=device,
-            policy_kwargs={"net_arch": {"pi": [256, 256], "qf": [width, width]}},
-        )
-        start = time.perf_counter()
-        self.run(WARMUP)
-        self.warmup_s, self.first_update_s = time.perf_counter() - start, 0.0
-        self.run(20)
-
-    def run(self, steps: int) -> None:
-        self.model.learn(steps, reset_num_timesteps=False)
-
-
 class Sb3Runner:
-    """SB3 SAC with bsn's network sizes, batch and UTD, advanced by repeated learn() calls."""
+    """An SB3 model on Hopper-v5 with bsn's batch and UTD, warmed up, advanced by repeated learn() calls:
+    SB3 SAC with bsn's 256x256 networks, or with `crossq_width` sb3-contrib's CrossQ with critics that
+    wide (its defaults otherwise: lr 1e-3, policy delay 3, batch renorm in actor and critics)."""
 
-    def __init__(self, device: str):
+    def __init__(self, device: str, crossq_width: int | None = None):
         import gymnasium as gym
-        from stable_baselines3 import SAC
 
-        self.model = SAC(
+        if crossq_width is None:
+            from stable_baselines3 import SAC as algorithm
+
+            net_arch = [256, 256]
+        else:
+            from sb3_contrib import CrossQ as algorithm
+
+            net_arch = {"pi": [256, 256], "qf": [crossq_width, crossq_width]}
+        self.model = algorithm(
             "MlpPolicy",
             gym.make("Hopper-v5"),
             learning_starts=WARMUP,
@@ -112,7 +95,7 @@ class Sb3Runner:
             gradient_steps=1,
             seed=0,
             device=device,
-            policy_kwargs={"net_arch": [256, 256]},
+            policy_kwargs={"net_arch": net_arch},
         )
         start = time.perf_counter()
         self.run(WARMUP)
@@ -272,7 +255,7 @@ def part4(args, device: str) -> None:
     with tempfile.TemporaryDirectory() as tmp:
         runners: dict[str, object] = {}
         for width in args.crossq_widths:
-            runners[f"SB3 CrossQ {width}"] = Sb3CrossQRunner(width, device)
+            runners[f"SB3 CrossQ {width}"] = Sb3Runner(device, crossq_width=width)
             runners[f"bsn crossq {width}"] = BsnRunner(
                 "crossq/hopper_1p_crossq", Path(tmp), f"crossq {width}", device, critic_hidden=[width, width]
             )
