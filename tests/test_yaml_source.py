@@ -75,8 +75,10 @@ def test_duplicate_key(write_spec):
     assert "duplicate key 'name'" in p.message and p.line == 2
 
 
-def test_runaway_nesting_is_refused_before_pyyaml_recurses_out(tmp_path):
+def test_runaway_nesting_is_a_message_whichever_check_sees_it_first(tmp_path):
+    """PyYAML's composer recurses per level: past Python's recursion limit it is our message instead of a
+    RecursionError; under a higher limit (torch.compile raises it) our own depth check refuses it."""
     path = tmp_path / "deep.yaml"
     path.write_text("tactics: " + "[" * 500 + "]" * 500 + "\n")
-    with pytest.raises(SpecError, match="nests deeper than 64 levels"):
+    with pytest.raises(SpecError, match="nests deeper than 64 levels|more than 100000 nodes or 64 levels"):
         load_yaml(path)
