@@ -25,7 +25,12 @@ class Problem:
         return f"{where}: {self.path}: {self.message}" if self.path else f"{where}: {self.message}"
 
 
-class SpecError(Exception):
+class BsnError(Exception):
+    """The base of every error bsn reports to a person as a message: the CLI catches this class and
+    prints it in one line, so an exception of Python's own (a bug) still shows its traceback."""
+
+
+class SpecError(BsnError):
     """Raised with every problem found; the CLI prints them and exits 1."""
 
     def __init__(self, problems: list[Problem]):
@@ -33,8 +38,12 @@ class SpecError(Exception):
         super().__init__("\n".join(str(p) for p in self.problems))
 
 
-class RobotModelError(Exception):
+class RobotModelError(BsnError):
     """A robot model (MJCF, URDF, env) could not be loaded; the message names the file."""
+
+
+class UsageError(BsnError, ValueError):
+    """An argument a function or command does not take (a format, a folder), said in words."""
 
 
 def format_path(parts: tuple) -> str:

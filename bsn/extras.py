@@ -5,6 +5,8 @@ from __future__ import annotations
 import importlib
 import importlib.util
 
+from bsn.errors import BsnError
+
 # module -> the bsn extra that installs it (pyproject.toml [project.optional-dependencies])
 EXTRAS = {
     "onnx": "export",
@@ -18,7 +20,7 @@ EXTRAS = {
 }
 
 
-class MissingExtra(ImportError):
+class MissingExtra(BsnError, ImportError):
     """An optional package is not installed; the message says which extra brings it."""
 
 

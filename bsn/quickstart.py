@@ -6,6 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
+from bsn.errors import UsageError
 from bsn.graph.draw import draw
 from bsn.graph.resolve import resolve
 from bsn.spec.models import load_spec
@@ -35,7 +36,7 @@ def run_demo(
     Returns the run directory (None when train_steps is 0)."""
     out_dir = Path(out_dir)
     if not specs_dir.is_dir():
-        raise RuntimeError(f"{specs_dir}: no specs folder here; run from a bsn checkout or pass --specs-dir")
+        raise UsageError(f"{specs_dir}: no specs folder here; run from a bsn checkout or pass --specs-dir")
     for path in sorted(specs_dir.glob("*.yaml")):
         graph = resolve(load_spec(path))
         log(f"ok {path.name}: {len(graph)} tactics, depth {graph.depth}")

@@ -39,15 +39,17 @@ def _print_problems(exc: SpecError) -> None:
 
 @contextmanager
 def _user_errors(*known: type[Exception]):
-    """A SpecError prints its FILE:LINE:COL problems, a `known` error its message; both exit 1."""
-    from bsn.extras import MissingExtra
+    """A SpecError prints its FILE:LINE:COL problems, any other bsn error (BsnError) or a `known` one
+    (OSError where files are written) its message; both exit 1. Python's own exceptions (bugs)
+    are not caught here: they keep their traceback."""
+    from bsn.errors import BsnError
 
     try:
         yield
     except SpecError as exc:
         _print_problems(exc)
         raise typer.Exit(1) from None
-    except (MissingExtra, *known) as exc:
+    except (BsnError, *known) as exc:
         raise _fail(str(exc)) from None
 
 
@@ -136,17 +138,16 @@ def draw(
 
     if render:
         _headless_gl()
-        from bsn.errors import RobotModelError
-        from bsn.runs.video import RenderError, draw_with_render, mujoco_model_for
+        from bsn.runs.video import draw_with_render, mujoco_model_for
 
         if output.suffix.lower() != ".png":
             raise _fail("--render writes a .png")
-        with _user_errors(RenderError, RobotModelError, RuntimeError, OSError):
+        with _user_errors(OSError):
             loaded = bsn.load_spec(spec)
             written = draw_with_render(bsn.resolve(loaded), mujoco_model_for(loaded), output)
         out.print(f"wrote {written}")
         return
-    with _user_errors(ValueError, RuntimeError, OSError):
+    with _user_errors(OSError):
         graph = bsn.resolve(bsn.load_spec(spec))
         written = draw_graph(graph, output, robot=robot)
     out.print(f"wrote {written}")
@@ -327,9 +328,9 @@ def export(
 ) -> None:
     """Export the deterministic policy of a run's newest checkpoint: observation in, env-unit action out."""
     from bsn.runs.export import export_policy
-    from bsn.runs.inference import RunError, load_policy
+    from bsn.runs.inference import load_policy
 
-    with _user_errors(RunError, ValueError, OSError):
+    with _user_errors(OSError):
         written = export_policy(load_policy(run_dir), format, output)
     out.print(f"wrote {written}")
 
@@ -667,9 +668,8 @@ def demo(
 ) -> None:
     """The default job: validate the shipped specs, draw the paper's BSNs, train hopper_3p briefly."""
     from bsn.quickstart import SPECS_DIR, run_demo
-    from bsn.training.trainer import TrainingError
 
-    with _user_errors(RuntimeError, OSError, TrainingError):
+    with _user_errors(OSError):
         run_demo(out_dir, log=out.print, specs_dir=specs_dir or SPECS_DIR, train_steps=train_steps, progress=progress)
 
 

@@ -220,3 +220,32 @@ def test_compare_with_nothing_to_run_is_an_error(tmp_path):
 def test_schema_into_a_missing_folder_is_a_message(tmp_path):
     result = runner.invoke(app, ["schema", "-o", str(tmp_path / "no" / "schema.json")])
     assert result.exit_code == 1 and "cannot write" in result.stderr and "No such file or directory" in result.stderr
+
+
+def test_every_bsn_error_shares_one_base_and_a_bug_keeps_its_traceback(monkeypatch, tmp_path):
+    """The CLI turns bsn's errors (one base class) into one line and exit 1, and lets Python's own
+    exceptions through: a bug in a command is not disguised as a user error."""
+    from bsn.errors import BsnError, RobotModelError, SpecError, UsageError
+    from bsn.extras import MissingExtra
+    from bsn.graph.draw import DrawError
+    from bsn.graph.suggest import SuggestError
+    from bsn.runs.checkpoint import CheckpointError
+    from bsn.runs.run_dir import RunError
+    from bsn.spec.overrides import OverrideError
+    from bsn.study.compare import CompareError
+    from bsn.study.evaluations import EvaluationsError
+    from bsn.study.results import ResultsError
+    from bsn.training.envs import EnvError
+    from bsn.training.trainer import TrainingError
+
+    for kind in (RobotModelError, SpecError, UsageError, MissingExtra, DrawError, SuggestError, CheckpointError,
+                 RunError, OverrideError, CompareError, EvaluationsError, ResultsError, EnvError, TrainingError):  # fmt: skip
+        assert issubclass(kind, BsnError), kind
+    import bsn.graph.draw
+
+    def broken(*args, **kwargs):
+        raise ValueError("a bug, not a user error")
+
+    monkeypatch.setattr(bsn.graph.draw, "draw", broken)  # the CLI imports it when the command runs
+    result = runner.invoke(app, ["draw", str(SPECS / "hopper_3p.yaml"), "-o", str(tmp_path / "h.svg")])
+    assert result.exit_code != 0 and isinstance(result.exception, ValueError)

@@ -12,7 +12,13 @@ from pathlib import Path
 
 import graphviz
 
+from bsn.errors import BsnError, UsageError
 from bsn.graph.strategy import StrategyGraph
+
+
+class DrawError(BsnError):
+    """Graphviz could not draw the diagram (no `dot`, or it failed)."""
+
 
 FORMATS = ("svg", "png", "pdf", "dot")
 
@@ -112,7 +118,7 @@ def draw(graph: StrategyGraph, out: str | Path, *, robot: bool = False) -> Path:
     out = Path(out)
     fmt = out.suffix.lstrip(".").lower()
     if fmt not in FORMATS:
-        raise ValueError(f"{out}: unsupported format {fmt!r}; use one of {', '.join(FORMATS)}")
+        raise UsageError(f"{out}: unsupported format {fmt!r}; use one of {', '.join(FORMATS)}")
     dot = to_dot(graph, robot=robot)
     out.parent.mkdir(parents=True, exist_ok=True)
     if fmt == "dot":
@@ -121,10 +127,10 @@ def draw(graph: StrategyGraph, out: str | Path, *, robot: bool = False) -> Path:
     try:
         data = dot.pipe(format=fmt)
     except graphviz.ExecutableNotFound:
-        raise RuntimeError(
+        raise DrawError(
             "the Graphviz 'dot' program is not installed (Debian: apt-get install graphviz); write a .dot file instead"
         ) from None
     except (graphviz.CalledProcessError, subprocess.CalledProcessError) as exc:
-        raise RuntimeError(f"dot failed: {exc}") from None
+        raise DrawError(f"dot failed: {exc}") from None
     out.write_bytes(data)
     return out

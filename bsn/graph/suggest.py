@@ -29,6 +29,7 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from bsn.errors import BsnError
 from bsn.robots import RobotModel
 from bsn.robots.model import Actuator
 from bsn.spec.tasks import TASK_NAMES, task_params
@@ -39,7 +40,7 @@ ROOTS = ("attach", "merge", "separate")
 STRUCTURES = ("tree", "chain", "star")
 
 
-class SuggestError(ValueError):
+class SuggestError(BsnError, ValueError):
     pass
 
 

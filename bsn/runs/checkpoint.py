@@ -9,10 +9,12 @@ from pathlib import Path
 
 import torch
 
+from bsn.errors import BsnError
+
 PATTERN = "ckpt_*.pt"
 
 
-class CheckpointError(Exception):
+class CheckpointError(BsnError):
     pass
 
 

@@ -8,6 +8,7 @@ from pathlib import Path
 
 import torch
 
+from bsn.errors import UsageError
 from bsn.extras import require
 from bsn.runs.inference import LoadedPolicy
 
@@ -17,9 +18,9 @@ FORMATS = ("onnx", "pt2")
 def export_policy(policy: LoadedPolicy, fmt: str, out: Path) -> Path:
     """Write `policy`'s deterministic action map; the batch dimension stays dynamic."""
     if fmt == "torchscript":
-        raise ValueError("torchscript export was replaced by pt2 (torch.export; torch deprecates torch.jit.trace)")
+        raise UsageError("torchscript export was replaced by pt2 (torch.export; torch deprecates torch.jit.trace)")
     if fmt not in FORMATS:
-        raise ValueError(f"unknown format {fmt!r}; use one of {', '.join(FORMATS)}")
+        raise UsageError(f"unknown format {fmt!r}; use one of {', '.join(FORMATS)}")
     if fmt == "onnx":
         require("onnx", "onnxscript", purpose="ONNX export")
     module = policy.deterministic

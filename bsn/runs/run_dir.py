@@ -23,6 +23,8 @@ from importlib import metadata
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from bsn.errors import BsnError
+
 if TYPE_CHECKING:
     from bsn.spec.models import Spec
 
@@ -31,7 +33,7 @@ METRICS = "metrics.csv"
 EVALUATIONS = "evaluations.csv"
 
 
-class RunError(Exception):
+class RunError(BsnError):
     """A folder is not a (complete) run directory."""
 
 

@@ -11,11 +11,12 @@ from pathlib import Path
 
 import numpy as np
 
+from bsn.errors import BsnError
 from bsn.graph.draw import tactic_colours
 from bsn.graph.strategy import StrategyGraph
 
 
-class RenderError(Exception):
+class RenderError(BsnError):
     pass
 
 

@@ -7,10 +7,11 @@ from typing import Any
 import yaml
 from pydantic import ValidationError
 
+from bsn.errors import BsnError
 from bsn.spec.models import PRESET_POLICY, PolicySettings, Spec, TrainConfig
 
 
-class OverrideError(ValueError):
+class OverrideError(BsnError, ValueError):
     """An override names an unknown field, is not KEY=VALUE, or gives an invalid value."""
 
 

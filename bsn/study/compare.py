@@ -21,6 +21,7 @@ from contextlib import contextmanager, suppress
 from dataclasses import dataclass
 from pathlib import Path
 
+from bsn.errors import BsnError
 from bsn.runs import checkpoint
 from bsn.runs.run_dir import RunDir, package_versions
 from bsn.study.baselines import CHECKPOINT_EVERY
@@ -32,7 +33,7 @@ from bsn.training.runtime import cpu_model
 SB3_ALGOS = ("sac", "td3", "ddpg", "ppo", "crossq")
 
 
-class CompareError(ValueError):
+class CompareError(BsnError, ValueError):
     pass
 
 

@@ -26,6 +26,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from bsn.errors import BsnError
 from bsn.runs.run_dir import RunDir, read_csv
 from bsn.study.evaluations import read_table
 from bsn.study.results import ResultsDB
@@ -36,7 +37,7 @@ SUFFIX = "_tactics.csv"
 _TACTIC = re.compile(r"tactic/(.+)/entropy")
 
 
-class DiagnosticsError(Exception):
+class DiagnosticsError(BsnError):
     """A folder asked for has no per-tactic metrics."""
 
 

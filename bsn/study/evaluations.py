@@ -34,6 +34,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import NamedTuple
 
+from bsn.errors import BsnError
 from bsn.study.results import ResultsDB
 
 # How a resumed run's record lists every checkout and CPU that ran a part of it, in order.
@@ -45,7 +46,7 @@ RUN_FIELDS = ("algo", "seed", "steps", "status", "spec_hash", "commit", "wall_h"
 RUNS_SUFFIX = "_runs.csv"
 
 
-class EvaluationsError(Exception):
+class EvaluationsError(BsnError):
     """An evaluations CSV that cannot be read."""
 
 

@@ -14,6 +14,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from bsn.errors import BsnError
+
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS runs (
     id INTEGER PRIMARY KEY,
@@ -42,7 +44,7 @@ CREATE TABLE IF NOT EXISTS evals (
 """
 
 
-class ResultsError(Exception):
+class ResultsError(BsnError):
     """There is no results store where one was expected."""
 
 

@@ -6,11 +6,12 @@ import gymnasium as gym
 import numpy as np
 import torch
 
+from bsn.errors import BsnError
 from bsn.robots.gym_model import make_env
 from bsn.spec.models import Spec
 
 
-class EnvError(Exception):
+class EnvError(BsnError):
     pass
 
 

@@ -19,6 +19,8 @@ from dataclasses import asdict, dataclass
 
 import torch
 
+from bsn.errors import BsnError
+
 # Updates a run must plan before `compile: auto` compiles. From benchmarks/bench_speed.py's break-even
 # (the first compiled update's time over the time each compiled update saves): ~3,000-5,000 updates with
 # a warm Inductor cache on the Sapphire Rapids and AVX2 machines; a cold cache takes up to ~40 s, about
@@ -31,7 +33,7 @@ COMPILE_MIN_UPDATES = 20_000
 EMULATED_BF16_COST = "about 15x slower updates"
 
 
-class DeviceError(Exception):
+class DeviceError(BsnError):
     """A requested device or mode cannot run on this machine."""
 
 

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import torch
 
+from bsn.errors import BsnError
 from bsn.graph.resolve import resolve
 from bsn.runs import checkpoint
 from bsn.runs.run_dir import CsvLog, RunDir, RunError, package_versions, write_json
@@ -33,7 +34,7 @@ from bsn.training.progress import Progress
 from bsn.training.signals import HeldSignals
 
 
-class TrainingError(Exception):
+class TrainingError(BsnError):
     """A run cannot start or continue (bad config, diverged, damaged checkpoint)."""
 
 
