@@ -1,4 +1,5 @@
-"""SAC / BSAC losses as pure functions returning (loss, metrics-to-be).
+"""SAC / BSAC / CrossQ losses and targets as pure functions of the networks and a batch (critic_loss and
+crossq_critic_loss also return the Q values, and CrossQ's the batch statistics of its pass).
 
 Notation: node_lp[i] = log pi_i(a_i | s, a_pa(i)); the joint log pi = sum_i node_lp[i].
 The entropy term E(s) is alpha-weighted: 'sum' aggregation gives alpha * log pi (the
