@@ -156,7 +156,7 @@ class BSACAgent(nn.Module):
         if result is None:
             result = updates.actor_critic_update(self, batch, alpha, self._eager_steps, actor_due)
         check = result.check()
-        if actor_due:  # detached: a copy of the agent (deepcopy, checkpoints) must not hold autograd graphs
+        if actor_due and self.cfg.policy_delay > 1:  # detached: copies and checkpoints hold no autograd graph
             self._last_actor_step = {name: getattr(result, name).detach() for name in ACTOR_FIELDS}
         if not want_metrics:
             return check, {}
