@@ -242,6 +242,16 @@ def bare_ant(tmp_path) -> Path:
     return path
 
 
+def servo_torques(walk, action: np.ndarray, offset: float, velocity: float) -> np.ndarray:
+    """The servos' torques with the joints `offset` rad from the standing pose, moving at `velocity` rad/s."""
+    built = walk.built
+    walk.data.qpos[built.servo_qpos] = built.default_pose + offset
+    walk.data.qvel[built.servo_dof] = velocity
+    walk.data.ctrl[:] = action
+    mujoco.mj_forward(walk.model, walk.data)
+    return walk.data.actuator_force.copy()
+
+
 def hold(env, steps: int = 1000) -> tuple[int, float]:
     """Steps survived and return with zero action (the standing pose's targets) from a reset."""
     total, survived, done = 0.0, 0, False
@@ -258,17 +268,18 @@ def test_pd_servos_hold_a_robot_standing_for_a_whole_episode(tmp_path, robot):
     check_env(env.unwrapped, skip_render_check=True)
     walk = env.unwrapped
     model, built = walk.model, walk.built
-    # Position servos: kp = 2 x weight x standing height, kv = 0.02 s x kp, targets = pose +- 0.25 rad.
+    # Position servos: kp = 2 x weight x standing height, kv = 0.02 s x kp, target = pose + 0.25 rad x action,
+    # the action in [-1, 1] (the scale is inside the actuator, so the policy's units do not depend on it).
     mass = model.body_subtreemass[built.base]
     assert (model.actuator_biastype == mujoco.mjtBias.mjBIAS_AFFINE).all()
-    kp = model.actuator_gainprm[:, 0]
-    assert kp == pytest.approx(np.full(model.nu, 2 * mass * 9.81 * built.standing_height), rel=0.1)
-    assert model.actuator_biasprm[:, 1] == pytest.approx(-kp) and model.actuator_biasprm[:, 2] == pytest.approx(
-        -0.02 * kp
-    )
-    assert model.actuator_ctrlrange == pytest.approx(
-        np.stack([built.default_pose - 0.25, built.default_pose + 0.25], 1)
-    )
+    assert model.actuator_ctrlrange == pytest.approx(np.tile([-1.0, 1.0], (model.nu, 1)))
+    kp = 2 * mass * 9.81 * built.standing_height
+    servo_torque = servo_torques(walk, action=np.linspace(-1, 1, model.nu), offset=0.01, velocity=0.3)
+    target = built.default_pose + 0.25 * np.linspace(-1, 1, model.nu)
+    q = walk.data.qpos[built.servo_qpos]
+    expected = kp * (target - q) - 0.02 * kp * walk.data.qvel[built.servo_dof]
+    limited = model.actuator_forcelimited.astype(bool)  # the effort limits, where the file gives them
+    assert servo_torque == pytest.approx(np.where(limited, np.clip(expected, *model.actuator_forcerange.T), expected), rel=0.1)
     assert int(model.opt.integrator) == int(mujoco.mjtIntegrator.mjINT_IMPLICITFAST)
     if robot == "fixture quadruped":  # the URDF's effort limits bound the servos' torque
         assert model.actuator_forcerange[:3].tolist() == [[-20, 20], [-25, 25], [-20, 20]]
@@ -308,7 +319,11 @@ def test_a_given_default_pose_is_where_the_targets_centre(tmp_path):
     names = [mujoco.mj_id2name(walk.model, mujoco.mjtObj.mjOBJ_JOINT, int(j)) for j in walk.model.actuator_trnid[:, 0]]
     expected = np.array([pose.get(name, 0.0) for name in names])
     assert walk.built.default_pose == pytest.approx(expected)
-    assert walk.model.actuator_ctrlrange == pytest.approx(np.stack([expected - 0.1, expected + 0.1], 1))
+    # At zero action the servos hold the pose; full action moves each target by the action scale, 0.1 rad.
+    kp = -walk.model.actuator_biasprm[:, 1]
+    assert servo_torques(walk, np.zeros(walk.model.nu), offset=0.0, velocity=0.0) == pytest.approx(0, abs=1e-9)
+    torque = servo_torques(walk, np.ones(walk.model.nu), offset=0.0, velocity=0.0)
+    assert torque == pytest.approx(np.minimum(0.1 * kp, walk.model.actuator_forcerange[:, 1]))  # URDF effort limits
     with pytest.raises(RobotModelError, match=r"default_pose: 'knee' is not a joint bsn drives \(those are: FR_thigh"):
         build(QUADRUPED, WalkTask(default_pose={"knee": 0.3}))
     with pytest.raises(RobotModelError, match="outside the joint's range"):

@@ -503,10 +503,13 @@ def _settle(built: TaskModel, task: WalkTask, pose: np.ndarray) -> np.ndarray | 
     gravity = float(np.linalg.norm(model.opt.gravity))
     kp = task.stiffness if task.stiffness is not None else STIFFNESS_PER_WEIGHT_HEIGHT * mass * gravity * dropped
     kv = task.damping if task.damping is not None else SERVO_DAMPING_S * kp
-    model.actuator_gainprm[:, 0] = kp
-    model.actuator_biasprm[:, :3] = [0.0, -kp, -kv]
-    model.actuator_ctrlrange[:] = np.stack([pose - task.action_scale, pose + task.action_scale], axis=1)
-    data.qpos[:], data.qvel[:], data.ctrl[:] = qpos, 0.0, pose
+    # torque = kp * (pose + action_scale * ctrl - q) - kv * qdot, with ctrl (the action) in [-1, 1]: a
+    # position servo whose target offset is scaled inside the actuator, so the policy's actions (and the
+    # entropy its temperature targets) are in [-1, 1] units whatever the action scale, as in legged_gym.
+    model.actuator_gainprm[:, 0] = kp * task.action_scale
+    model.actuator_biasprm[:, :3] = np.stack([kp * pose, np.full_like(pose, -kp), np.full_like(pose, -kv)], axis=1)
+    model.actuator_ctrlrange[:] = [-1.0, 1.0]
+    data.qpos[:], data.qvel[:], data.ctrl[:] = qpos, 0.0, 0.0
     up_in_base = _rotation(qpos[base + 3 : base + 7]).T @ np.array([0.0, 0.0, 1.0])
     for _ in range(max(1, round(SETTLE_SECONDS / model.opt.timestep))):
         mujoco.mj_step(model, data)
@@ -695,10 +698,11 @@ def actuation_notes(built: TaskModel) -> list[str]:
         kind = "torque motors bsn added" if (model.actuator_biastype == 0).all() else "actuators"
         return [f"walk drives {model.nu} {kind} (the model's own, or task.actuation: torque)"]
     names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, int(j)) for j in model.actuator_trnid[:, 0]]
-    half = float(model.actuator_ctrlrange[0, 1] - model.actuator_ctrlrange[0, 0]) / 2
+    kp = -float(model.actuator_biasprm[0, 1])
+    half = float(model.actuator_gainprm[0, 0]) / kp  # the action scale
     pose = ", ".join(f"{n}: {a:.3g}" for n, a in zip(names, built.default_pose, strict=True))
     return [
-        f"walk: actuation position (the model has no actuators): a PD servo per joint, kp {model.actuator_gainprm[0, 0]:.3g}, "
+        f"walk: actuation position (the model has no actuators): a PD servo per joint, kp {kp:.3g}, "
         f"kv {-model.actuator_biasprm[0, 2]:.3g}, targets = standing pose +- {half:.3g} rad",
         f"standing pose from {built.standing_source}, base {built.standing_height:.3f} m above the floor",
         f"(to set it: task: {{name: walk, default_pose: {{{pose}}}}})",
