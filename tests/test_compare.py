@@ -610,10 +610,7 @@ def test_ctrl_c_while_the_workers_start_stops_the_sweep_without_tracebacks(write
             assert proc.poll() is None, f"exited {proc.returncode} before starting its workers"
             assert time.monotonic() < deadline, "no workers in time"
             time.sleep(0.05)
-        # The sweep ignores Ctrl-C for the milliseconds it spends starting the workers (so that they
-        # inherit the ignore); one landing there is lost (a known gap). Wait past that window: the
-        # workers' torch import, the case under test, takes seconds.
-        time.sleep(0.5)
+        time.sleep(0.5)  # past the milliseconds of starting them: the next test holds that window
         os.killpg(proc.pid, signal.SIGINT)  # what a terminal's Ctrl-C does
         stderr = proc.communicate(timeout=300)[1]  # the workers still starting up answer first
     finally:
@@ -623,8 +620,43 @@ def test_ctrl_c_while_the_workers_start_stops_the_sweep_without_tracebacks(write
     assert not (ws / "runs").exists() or not any((ws / "runs").rglob("evaluations.csv"))
 
 
-def _start_sweep(spec, ws, *options: str):
-    """`bsn compare` of three 50k-step seeds of `spec` on 2 workers, in a process group of its own
+# Sends a terminal's Ctrl-C (SIGINT to the whole process group) right after the first worker process
+# has started, while the sweep is still starting the second: the window in which it is held.
+CTRL_C_AS_THE_FIRST_WORKER_STARTS = """
+import os, signal, sys
+from multiprocessing.context import SpawnProcess
+start = SpawnProcess.start
+def start_then_ctrl_c(self):
+    start(self)
+    if not getattr(SpawnProcess, "signalled", False):
+        SpawnProcess.signalled = True
+        os.killpg(0, signal.SIGINT)
+SpawnProcess.start = start_then_ctrl_c
+from bsn_cli.main import app
+sys.argv[0] = "bsn"
+app()
+"""
+
+
+def test_a_ctrl_c_while_the_sweep_starts_its_workers_is_held_not_lost(write_spec, tmp_path):
+    """The sweep blocks Ctrl-C while it starts its workers (they inherit the block until their
+    handler is set): one that lands in that window stops the sweep as soon as the window closes,
+    in the sweep and in every worker, with no traceback and no run begun; ignored, it was lost and
+    the sweep ran on."""
+    spec = write_spec(TINY)
+    ws = tmp_path / "ws"
+    proc = _start_sweep(spec, ws, script=CTRL_C_AS_THE_FIRST_WORKER_STARTS)
+    try:
+        stderr = proc.communicate(timeout=300)[1]  # a sweep that lost the Ctrl-C runs 3 x 50k steps
+    finally:
+        _kill_group(proc)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and "rerun the same command to resume" in stderr, stderr
+    assert not (ws / "runs").exists() or not any((ws / "runs").rglob("evaluations.csv"))
+
+
+def _start_sweep(spec, ws, *options: str, script: str | None = None):
+    """`bsn compare` (or `script`, which runs it) of three 50k-step seeds of `spec` on 2 workers, in a process group of its own
     (as a terminal's Ctrl-C reaches a command), with Ctrl-C not ignored (a shell's background jobs
     ignore it, and what is ignored is inherited)."""
     import os
@@ -632,7 +664,8 @@ def _start_sweep(spec, ws, *options: str):
     import subprocess
     import sys
 
-    command = [sys.executable, "-m", "bsn_cli.main", "compare", "--env", "Hopper-v5", "--seeds", "3"]
+    command = [sys.executable, *(["-c", script] if script else ["-m", "bsn_cli.main"])]
+    command += ["compare", "--env", "Hopper-v5", "--seeds", "3"]
     command += ["--steps", "50000", "--workers", "2", "--algos", f"bsac:{spec}", "--workspace", str(ws)]
     command += ["--eval-episodes", "1", "--progress-every", "0", *options]
     return subprocess.Popen(

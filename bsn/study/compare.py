@@ -194,6 +194,8 @@ def _worker_init(stop_flag=None) -> None:
     _stop_flag = stop_flag
     signal.signal(signal.SIGINT, _on_stop_signal)
     signal.signal(signal.SIGTERM, _on_stop_signal)
+    # A worker starts with Ctrl-C blocked (_ctrl_c_held): one that arrived since is delivered here.
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
 
 
 def run_job(job: dict) -> dict:
@@ -424,7 +426,8 @@ def compare(
         if progress_every > 0:
             keys = [run_key(j["env"], j["label"], j["seed"], j["steps"]) for j in jobs]
             args = (workspace / "results.db", keys, time.time(), progress_every, log, stop)
-            threading.Thread(target=_report_progress, args=args, daemon=True).start()
+            with _ctrl_c_held():  # the progress thread must never take a Ctrl-C meant for this one
+                threading.Thread(target=_report_progress, args=args, daemon=True).start()
         try:
             return done + _run_jobs(jobs, workers, use_ray, ray_address, threads, log)
         finally:
@@ -521,20 +524,33 @@ def _run_jobs(jobs: list[dict], workers: int, use_ray: bool, ray_address: str | 
 
 
 @contextmanager
-def _ctrl_c_ignored_by_new_processes():
-    """Processes started in here begin with SIGINT ignored (they inherit it) until _worker_init
-    catches it: a Ctrl-C while they import torch would print a traceback from each. This process
-    ignores it meanwhile too (a few milliseconds); SIGTERM is left alone, so none is ever lost."""
+def _ctrl_c_held():
+    """A Ctrl-C (SIGINT) that lands in here is held, not lost: it takes effect on leaving, in this
+    process and in the processes started in here, which inherit the blocked signal mask and see it
+    once _worker_init has set their handler (one landing while a worker imports torch would
+    otherwise print a traceback from each). Threads started in here inherit the block too. The
+    signal may still reach another thread of this process, whose handler then runs in the main
+    thread: meanwhile that handler only records it, so no KeyboardInterrupt cuts a start-up short.
+    SIGTERM is left alone."""
     import signal
 
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # Started later, multiprocessing's resource tracker would unblock SIGINT here as it starts.
+    from multiprocessing import resource_tracker
+
+    resource_tracker.ensure_running()
+    arrived = []
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: arrived.append(signum))
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
     try:
         yield
     finally:
         signal.signal(signal.SIGINT, previous)
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})  # one pending goes to `previous` now
+        if arrived:
+            signal.raise_signal(signal.SIGINT)
 
 
 def _run_in_pool(jobs: list[dict], workers: int, outcomes: list[dict], log) -> None:
@@ -550,7 +566,7 @@ def _run_in_pool(jobs: list[dict], workers: int, outcomes: list[dict], log) -> N
     pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_worker_init, initargs=(stop_flag,))
     futures = []
     try:
-        with _ctrl_c_ignored_by_new_processes():  # the pool starts its workers as jobs are submitted
+        with _ctrl_c_held():  # the pool starts its workers (and its manager thread) as jobs are submitted
             futures = [pool.submit(run_job, job) for job in jobs]
         for future in as_completed(futures):
             outcomes.append(future.result())
