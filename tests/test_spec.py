@@ -146,3 +146,17 @@ def test_crossq_defaults_and_an_override_of_the_algorithm_brings_the_new_ones(wr
     assert sac.gamma == 0.98  # what the spec wrote stays
     paper = load_spec(write_spec(base + "train: {preset: paper}\n", "paper.yaml"))
     assert not apply_overrides(paper, ["train.preset=sac"]).train.value_network
+
+
+def test_a_bad_override_is_worded_as_validate_words_the_same_value_in_a_file(write_spec):
+    from bsn.spec import apply_overrides
+    from bsn.spec.overrides import OverrideError
+
+    base = "name: h\nrobot: {env: Hopper-v5}\ntactics: [{name: a, actuators: ['0..2']}]\n"
+    with pytest.raises(SpecError) as in_file:
+        load_spec(write_spec(base + "train: {alpha: -1}\n"))
+    with pytest.raises(OverrideError) as overridden:
+        apply_overrides(load_spec(write_spec(base, "ok.yaml")), ["train.alpha=-1", "train.gamma=2"])
+    alpha = "train.alpha: Input should be greater than 0 (got -1); or Input should be 'auto' (got -1)"
+    assert alpha in str(in_file.value)
+    assert str(overridden.value) == f"train.gamma: Input should be less than or equal to 1 (got 2); {alpha}"

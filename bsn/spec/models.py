@@ -408,14 +408,14 @@ def _problems_from_validation(exc: ValidationError, source: SourceMap) -> list[P
             allowed = _allowed_keys(parent)
             if allowed:
                 message += f"; allowed here: {', '.join(allowed)}"
-            problems.append(source.problem(_without_tags(loc), message, key=True))
+            problems.append(source.problem(without_union_tags(loc), message, key=True))
             continue
         if kind == "missing":
             problems.append(source.problem(loc[:-1], f"missing required key {loc[-1]!r}"))
             continue
         # Unions add the member tried to the location ("int", "literal['auto']"); drop it and
         # report the alternatives of one value together.
-        loc = _without_tags(loc)
+        loc = without_union_tags(loc)
         message = message.removeprefix("Value error, ")
         if "input" in err and kind not in {"value_error"}:
             message += f" (got {err['input']!r})"
@@ -435,7 +435,8 @@ def _problems_from_validation(exc: ValidationError, source: SourceMap) -> list[P
 _UNION_TAGS = {"int", "str", "float", "bool", "constrained-float", "by_name", *TASK_MODELS}
 
 
-def _without_tags(loc: tuple) -> tuple:
+def without_union_tags(loc: tuple) -> tuple:
+    """An error location without the union members pydantic adds to it."""
     return tuple(p for p in loc if not (isinstance(p, str) and (p in _UNION_TAGS or "[" in p)))
 
 

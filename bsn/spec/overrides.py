@@ -8,7 +8,7 @@ import yaml
 from pydantic import ValidationError
 
 from bsn.errors import BsnError
-from bsn.spec.models import PRESET_POLICY, PolicySettings, Spec, TrainConfig
+from bsn.spec.models import PRESET_POLICY, PolicySettings, Spec, TrainConfig, without_union_tags
 
 
 class OverrideError(BsnError, ValueError):
@@ -29,10 +29,17 @@ def parse_overrides(items: list[str]) -> dict[str, Any]:
     return parsed
 
 
-def _describe(error: dict) -> str:
-    """'train.KEY: message' for one pydantic error (a check of the whole block has no key)."""
-    where = ".".join(["train", *map(str, error["loc"])])
-    return f"{where}: {error['msg'].removeprefix('Value error, ')}"
+def _describe(errors: list[dict]) -> str:
+    """'train.KEY: message' per field, as `bsn validate` words them: a union's alternatives for one
+    value joined by "or", each with the value it got (a check of the whole block has no key)."""
+    by_field: dict[str, list[str]] = {}
+    for error in errors:
+        where = ".".join(["train", *map(str, without_union_tags(tuple(error["loc"])))])
+        message = error["msg"].removeprefix("Value error, ")
+        if "input" in error and error["type"] != "value_error":
+            message += f" (got {error['input']!r})"
+        by_field.setdefault(where, []).append(message)
+    return "; ".join(f"{where}: {'; or '.join(messages)}" for where, messages in by_field.items())
 
 
 def apply_overrides(spec: Spec, overrides: dict[str, Any] | list[str] | None) -> Spec:
@@ -50,7 +57,7 @@ def apply_overrides(spec: Spec, overrides: dict[str, Any] | list[str] | None) ->
     try:
         train = TrainConfig.model_validate({**spec.train.model_dump(exclude_unset=True), **overrides})
     except ValidationError as exc:
-        raise OverrideError("; ".join(_describe(e) for e in exc.errors(include_url=False))) from None
+        raise OverrideError(_describe(exc.errors(include_url=False))) from None
     spec = spec.with_train(train)
     preset_policy = PRESET_POLICY.get(train.preset, {})
     if "preset" in overrides and preset_policy:  # the preset's policy defaults, as in a file
