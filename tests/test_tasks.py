@@ -279,7 +279,9 @@ def test_pd_servos_hold_a_robot_standing_for_a_whole_episode(tmp_path, robot):
     q = walk.data.qpos[built.servo_qpos]
     expected = kp * (target - q) - 0.02 * kp * walk.data.qvel[built.servo_dof]
     limited = model.actuator_forcelimited.astype(bool)  # the effort limits, where the file gives them
-    assert servo_torque == pytest.approx(np.where(limited, np.clip(expected, *model.actuator_forcerange.T), expected), rel=0.1)
+    assert servo_torque == pytest.approx(
+        np.where(limited, np.clip(expected, *model.actuator_forcerange.T), expected), rel=0.1
+    )
     assert int(model.opt.integrator) == int(mujoco.mjtIntegrator.mjINT_IMPLICITFAST)
     if robot == "fixture quadruped":  # the URDF's effort limits bound the servos' torque
         assert model.actuator_forcerange[:3].tolist() == [[-20, 20], [-25, 25], [-20, 20]]
@@ -330,17 +332,26 @@ def test_a_given_default_pose_is_where_the_targets_centre(tmp_path):
         build(QUADRUPED, WalkTask(default_pose={"FR_calf_joint": 9.0}))
 
 
+POGO = """<mujoco><compiler angle="{angle}"/><worldbody><body name="torso" pos="0 0 1"><freejoint/><geom type="sphere" size="0.1"/>
+  <body><joint name="hip" axis="0 1 0" range="{range}"/><geom type="capsule" fromto="0 0 0 0.05 0 -0.4" size="0.04"/>
+  </body></body></worldbody></mujoco>"""
+
+
 def test_a_robot_that_cannot_stand_under_the_pd_hold_is_refused_with_what_was_tried(tmp_path):
-    path = tmp_path / "pogo.xml"  # one leg: it falls over from any pose
-    path.write_text("""<mujoco><worldbody><body name="torso" pos="0 0 1"><freejoint/><geom type="sphere" size="0.1"/>
-      <body><joint name="hip" axis="0 1 0" range="-1 1"/><geom type="capsule" fromto="0 0 0 0.05 0 -0.4" size="0.04"/>
-      </body></body></worldbody></mujoco>""")
+    path = tmp_path / "pogo.xml"  # one leg, its foot off the hip's axis: it falls over from these poses
+    path.write_text(POGO.format(angle="radian", range="-1.5 0.5"))
     with pytest.raises(RobotModelError) as err:
         build(path, WalkTask())
     message = str(err.value)
     assert message.startswith(f"{path}: no standing pose for walk from the zero pose clipped into range")
-    assert message.count("pose [") == 3 and "task.default_pose" in message and "task.actuation: torque" in message
+    # the zero pose, then 25% and 50% of the way to the range's middle (-0.5)
+    assert [m.split("]")[0] for m in message.split("pose [")[1:]] == ["0.00", "-0.12", "-0.25"]
+    assert "task.default_pose" in message and "task.actuation: torque" in message
     assert build(path, WalkTask(actuation="torque")).model.nu == 1  # torque motors do not need to stand
+    path.write_text(POGO.format(angle="degree", range="-1 1"))  # zero is the middle already: one pose to try, said once
+    with pytest.raises(RobotModelError) as err:
+        build(path, WalkTask())
+    assert str(err.value).count("pose [") == 1
 
 
 def test_a_model_with_its_own_actuators_keeps_them_and_refuses_an_actuation(tmp_path):

@@ -459,9 +459,12 @@ def _stand(built: TaskModel, task: WalkTask, path: Path, keyframe: bool) -> None
     middle = np.where(limited, (low + high) / 2, zero)
     fractions = (0.0,) if given or keyframe else STANDING_CANDIDATES
     source = "task.default_pose" if given else "keyframe 0" if keyframe else "the zero pose clipped into range"
-    tried = []
+    tried, poses = [], []
     for fraction in fractions:
         pose = zero + fraction * (middle - zero)
+        if any(np.allclose(pose, p) for p in poses):  # a joint already at its range's middle moves no further
+            continue
+        poses.append(pose)
         outcome = _settle(built, task, pose)
         if isinstance(outcome, np.ndarray):
             built.start_qpos = outcome
