@@ -34,6 +34,7 @@ import numpy as np
 import torch
 
 import bsn
+from bsn import machine
 from bsn.training import runtime
 from bsn.training.agent import BSACAgent
 from bsn.training.buffer import ReplayBuffer
@@ -189,7 +190,7 @@ def main() -> None:
     bf16 = native or args.emulated_bf16
     where = torch.cuda.get_device_name() if device == "cuda" else "no GPU"
     print(
-        f"CPU: {runtime.cpu_model()}, torch CPU capability {runtime.cpu_capability()}, native bf16 on {device}: "
+        f"CPU: {machine.cpu_model()}, torch CPU capability {machine.cpu_capability()}, native bf16 on {device}: "
         f"{'yes' if native else 'no (bf16 rows ' + ('emulated' if bf16 else 'left out') + ')'}; {where}"
     )
     print(f"torch {torch.__version__}, {args.threads} threads, {args.steps} timed steps after {WARMUP} warm-up steps")

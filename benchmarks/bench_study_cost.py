@@ -81,9 +81,9 @@ def main() -> None:
     parser.add_argument("--sb3", nargs="*", default=["Walker2d-v5", "Humanoid-v5"], help="envs to time SB3 SAC on")
     args = parser.parse_args()
     torch.set_num_threads(1)
-    from bsn.training import runtime
+    from bsn import machine
 
-    print(f"CPU: {runtime.cpu_model()} ({runtime.cpu_capability()}), 1 thread, runs of {args.steps:,} steps")
+    print(f"CPU: {machine.cpu_model()} ({machine.cpu_capability()}), 1 thread, runs of {args.steps:,} steps")
     jobs = [(Path(p), None) for p in args.specs] or [(SPECS / f"{name}.yaml", trunk) for name, trunk in DEFAULT]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:

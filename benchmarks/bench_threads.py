@@ -27,7 +27,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_speed import BsnRunner, Sb3Runner, steps_per_second  # noqa: E402
 
-from bsn.training import runtime  # noqa: E402
+from bsn import machine  # noqa: E402
 
 
 def _spin() -> None:  # pragma: no cover - runs in a child process
@@ -57,9 +57,9 @@ def main() -> None:
     parser.add_argument("--chunk", type=int, default=100, help="steps per configuration per interleaved round")
     parser.add_argument("--busy", type=int, default=1, help="processes that each keep a core busy")
     args = parser.parse_args()
-    cores = runtime.usable_cores()
-    print(f"CPU: {runtime.cpu_model()} ({runtime.cpu_capability()}), {cores} usable cores, torch {torch.__version__}")
-    idle = runtime.busy_cores(1.0)
+    cores = machine.usable_cores()
+    print(f"CPU: {machine.cpu_model()} ({machine.cpu_capability()}), {cores} usable cores, torch {torch.__version__}")
+    idle = machine.busy_cores(1.0)
     if idle >= 0.5:
         print(f"warning: ~{idle:.1f} cores are busy before the benchmark starts; the idle rows are not idle")
     with tempfile.TemporaryDirectory() as tmp:
@@ -69,7 +69,7 @@ def main() -> None:
             "bsn hopper_1p": BsnRunner("hopper_1p", Path(tmp), "hopper_1p", "cpu", compile=False, precision="float32"),
         }
         rows = []
-        chosen_idle, _ = runtime.threads_per_worker(1)
+        chosen_idle, _ = machine.threads_per_worker(1)
         counts = {"1 thread": 1, f"{cores} threads (torch's default)": cores}
         rates = measure(runners, counts, args.steps, args.chunk)
         rows += [("idle", label, chosen_idle, rate) for label, rate in rates.items()]
@@ -78,7 +78,7 @@ def main() -> None:
             p.start()
         try:
             time.sleep(1.0)
-            chosen, why = runtime.threads_per_worker(1)
+            chosen, why = machine.threads_per_worker(1)
             counts = {f"{cores} threads (torch's default)": cores, f"{chosen} thread(s) (bsn's default)": chosen}
             if chosen != 1:
                 counts["1 thread"] = 1

@@ -8,7 +8,7 @@ from bsn.graph.resolve import check, resolve, robot_for
 from bsn.graph.strategy import StrategyGraph, TacticNode
 from bsn.spec.models import Spec, load_spec
 
-__version__ = "0.1.0"
+from bsn.version import __version__
 
 
 def train(spec, **kwargs):

@@ -246,7 +246,7 @@ def train(
 ) -> None:
     """Train a spec with BSAC (or continue a run with --resume)."""
     from bsn.errors import RobotModelError
-    from bsn.runs.checkpoint import CheckpointError
+    from bsn.storage.checkpoint import CheckpointError
     from bsn.training.envs import EnvError
     from bsn.training.trainer import TrainingError
     from bsn.training.trainer import resume as resume_run
@@ -504,7 +504,7 @@ def results_export(
     """Write every evaluation of a workspace to OUT/ENV_evaluations.csv, one row per (algo, seed, step);
     rows already in the file that the workspace no longer has are kept. With RUN_DIRS: their
     evaluations (algo = each spec's name) into OUT/ENV_evaluations.csv for the one --env given."""
-    from bsn.runs.run_dir import RunError
+    from bsn.storage.run_dir import RunError
     from bsn.study import diagnostics as tactics
     from bsn.study.evaluations import EvaluationsError, export, export_runs, from_run_dirs
     from bsn.study.results import ResultsDB, ResultsError
@@ -577,7 +577,7 @@ def plot(
     """Learning curves (mean and 95% bootstrap CI over seeds; every seed in ENV_seeds.png) and tables of
     returns and of each algorithm against --reference, per env; from results.db or from the CSVs
     `bsn results export` writes."""
-    from bsn.runs.run_dir import RunError
+    from bsn.storage.run_dir import RunError
     from bsn.study import diagnostics as tactics
     from bsn.study.evaluations import EvaluationsError, find, read_runs, runs_from_db, runs_path
     from bsn.study.report import load_csv, load_curves

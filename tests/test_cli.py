@@ -157,8 +157,8 @@ def test_sigterm_stops_bsn_train_with_a_checkpoint_to_resume(write_spec, tmp_pat
     import sys
     import time
 
-    from bsn.runs.checkpoint import step_of
-    from bsn.runs.run_dir import RunDir
+    from bsn.storage.checkpoint import step_of
+    from bsn.storage.run_dir import RunDir
     from conftest import TINY_HOPPER
 
     spec = write_spec(
@@ -229,9 +229,9 @@ def test_every_bsn_error_shares_one_base_and_a_bug_keeps_its_traceback(monkeypat
     from bsn.extras import MissingExtra
     from bsn.graph.draw import DrawError
     from bsn.graph.suggest import SuggestError
-    from bsn.runs.checkpoint import CheckpointError
-    from bsn.runs.run_dir import RunError
     from bsn.spec.overrides import OverrideError
+    from bsn.storage.checkpoint import CheckpointError
+    from bsn.storage.run_dir import RunError
     from bsn.study.compare import CompareError
     from bsn.study.evaluations import EvaluationsError
     from bsn.study.results import ResultsError

@@ -3,7 +3,7 @@
 import pytest
 from typer.testing import CliRunner
 
-from bsn.runs.run_dir import RunDir, read_csv, source_commit
+from bsn.storage.run_dir import RunDir, read_csv, source_commit
 from bsn.study.compare import CompareError, compare, parse_algos
 from bsn.study.results import ResultsDB
 from bsn_cli.main import app
@@ -152,7 +152,7 @@ def test_a_study_continued_elsewhere_skips_the_runs_committed_and_reruns_a_chang
 
 def test_runs_get_the_cores_other_processes_leave_free_unless_told(write_spec, tmp_path, monkeypatch):
     import bsn.study.compare as compare_module
-    from bsn.training import runtime
+    from bsn import machine
 
     planned = []
 
@@ -161,8 +161,8 @@ def test_runs_get_the_cores_other_processes_leave_free_unless_told(write_spec, t
         return [{"key": job["label"], "status": "finished"} for job in jobs]
 
     monkeypatch.setattr(compare_module, "_run_jobs", record)
-    monkeypatch.setattr(runtime, "usable_cores", lambda: 4)
-    monkeypatch.setattr(runtime, "busy_cores", lambda: 2.1)  # another study holds two of the four cores
+    monkeypatch.setattr(machine, "usable_cores", lambda: 4)
+    monkeypatch.setattr(machine, "busy_cores", lambda: 2.1)  # another study holds two of the four cores
     spec = write_spec(TINY)
     lines = []
     run = dict(eval_every=100, eval_episodes=1, workspace=tmp_path / "ws", log=lines.append)
@@ -185,10 +185,10 @@ def test_a_run_gets_the_threads_compare_chose_and_records_them(write_spec, tmp_p
 
     import torch
 
-    from bsn.training import runtime
+    from bsn import machine
 
-    monkeypatch.setattr(runtime, "usable_cores", lambda: 4)
-    monkeypatch.setattr(runtime, "busy_cores", lambda: 0.0)  # left to itself a run would take all four
+    monkeypatch.setattr(machine, "usable_cores", lambda: 4)
+    monkeypatch.setattr(machine, "busy_cores", lambda: 0.0)  # left to itself a run would take all four
     before = torch.get_num_threads()
     try:
         (outcome,) = compare(
@@ -231,7 +231,7 @@ def test_a_worker_stopped_by_the_sweep_keeps_saving_when_the_sweep_signal_arrive
 
     import torch
 
-    import bsn.runs.checkpoint as checkpoint
+    import bsn.storage.checkpoint as checkpoint
     import bsn.study.compare as compare_module
 
     class StopAfter:  # the sweep's flag, 1 once the run has asked this many times (once a step)
@@ -269,7 +269,7 @@ def test_a_worker_stopped_by_the_sweep_keeps_saving_when_the_sweep_signal_arrive
         for sig, handler in handlers.items():
             signal.signal(sig, handler)
     assert outcome["status"] == "interrupted"
-    from bsn.runs.checkpoint import step_of
+    from bsn.storage.checkpoint import step_of
 
     # asked once by run_job, then before every step: the 151st ask, True, comes at step 149
     (saved,) = RunDir(job["run_dir"]).checkpoints()
@@ -376,7 +376,7 @@ def test_ray_local_instance(write_spec, tmp_path):
     ray = pytest.importorskip("ray")
     import os
 
-    from bsn.training.runtime import busy_cores
+    from bsn.machine import busy_cores
 
     # Ray starts its workers at nice 15: with no core free they barely run (13 minutes, then killed).
     # busy_cores counts the load on the cores this process may run on, so compare with those.
@@ -484,7 +484,7 @@ def test_sb3_run_killed_resumes_from_its_periodic_checkpoint_without_evaluating_
 
 def test_sb3_run_asked_to_stop_saves_where_it_is_and_resumes_on_the_evaluation_grid(tmp_path, monkeypatch):
     import bsn.study.baselines as baselines
-    from bsn.runs.run_dir import read_csv
+    from bsn.storage.run_dir import read_csv
 
     monkeypatch.setitem(baselines.ZOO, "sac", {**baselines.ZOO["sac"], "buffer_size": 2_000, "learning_starts": 100})
     asked = []
@@ -570,7 +570,7 @@ def test_sigterm_stops_a_parallel_sweep_with_checkpoints_and_starts_nothing_new(
     way in its workers save a checkpoint and are marked interrupted, the jobs not begun never start,
     and the command exits 130; rerunning it resumes them."""
 
-    from bsn.runs.checkpoint import step_of
+    from bsn.storage.checkpoint import step_of
 
     # no periodic checkpoint before the end: the one found afterwards is the stop's
     spec = write_spec(TINY.replace("checkpoint_every: 100", "checkpoint_every: 40000"))

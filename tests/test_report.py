@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from bsn.runs.run_dir import CsvLog, RunDir
+from bsn.storage.run_dir import CsvLog, RunDir
 from bsn.study import evaluations
 from bsn.study.diagnostics import by_env, plot_tactics, tactic_curves
 from bsn.study.report import Curves, comparison_table, load_csv, load_curves, report, table
@@ -491,7 +491,7 @@ def test_broken_run_files_are_messages_not_tracebacks(tmp_path):
 
 
 def test_cli_export_of_train_run_directories(tmp_path):
-    from bsn.runs.run_dir import write_json
+    from bsn.storage.run_dir import write_json
     from bsn.study import diagnostics
 
     runs = []

@@ -93,7 +93,7 @@ def test_late_average_uses_every_evaluation_after_80_percent():
 def test_source_commit_names_the_checkout_and_marks_tracked_changes(tmp_path):
     import subprocess
 
-    from bsn.runs.run_dir import package_versions, source_commit
+    from bsn.storage.run_dir import package_versions, source_commit
 
     assert source_commit(tmp_path) == "unknown"  # not a git checkout
     git = ["git", "-C", str(tmp_path), "-c", "user.name=t", "-c", "user.email=t@t"]
@@ -126,7 +126,7 @@ def test_a_run_resumed_adds_its_time_and_a_rerun_of_another_spec_takes_its_hash(
 
 
 def test_a_csv_log_truncated_keeps_its_header_and_the_rows_up_to_the_step(tmp_path):
-    from bsn.runs.run_dir import CsvLog, read_csv
+    from bsn.storage.run_dir import CsvLog, read_csv
 
     log = CsvLog(tmp_path / "evaluations.csv")
     log.truncate_after(0)  # no file yet: nothing happens

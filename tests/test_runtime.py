@@ -6,8 +6,9 @@ import pytest
 import torch
 from typer.testing import CliRunner
 
-from bsn.runs.run_dir import CsvLog
+from bsn import machine
 from bsn.spec.models import TrainConfig
+from bsn.storage.run_dir import CsvLog
 from bsn.training import runtime
 from bsn.training.trainer import TrainingError, planned_updates, resume, train
 from bsn_cli.main import app
@@ -15,7 +16,7 @@ from conftest import TINY_HOPPER
 
 
 @pytest.fixture
-def machine(monkeypatch):
+def pretend(monkeypatch):
     """Pretend the machine has (or lacks) native bf16 and a C++ compiler."""
 
     def set_machine(native: bool, compiler: bool = True):
@@ -25,8 +26,8 @@ def machine(monkeypatch):
     return set_machine
 
 
-def test_auto_compiles_only_runs_long_enough_to_repay_it(machine):
-    machine(native=False)
+def test_auto_compiles_only_runs_long_enough_to_repay_it(pretend):
+    pretend(native=False)
     short = runtime.resolve("auto", "auto", "cpu", planned_updates=runtime.COMPILE_MIN_UPDATES - 1)
     long = runtime.resolve("auto", "auto", "cpu", planned_updates=runtime.COMPILE_MIN_UPDATES)
     unknown = runtime.resolve("auto", "auto", "cpu", planned_updates=None)
@@ -35,8 +36,8 @@ def test_auto_compiles_only_runs_long_enough_to_repay_it(machine):
     assert runtime.resolve(True, "auto", "cpu", 10).compile and not runtime.resolve(False, "auto", "cpu", 10**6).compile
 
 
-def test_auto_stays_eager_without_a_compiler(machine):
-    machine(native=True, compiler=False)
+def test_auto_stays_eager_without_a_compiler(pretend):
+    pretend(native=True, compiler=False)
     resolved = runtime.resolve("auto", "auto", "cpu", planned_updates=10**6)
     assert not resolved.compile and "no C++ compiler" in resolved.compile_reason
     assert resolved.precision == "float32"  # bf16 pays only compiled
@@ -46,19 +47,19 @@ def test_auto_stays_eager_without_a_compiler(machine):
     ("native", "compiled", "expected"),
     [(True, True, "bfloat16"), (True, False, "float32"), (False, True, "float32"), (False, False, "float32")],
 )
-def test_auto_precision_is_bf16_only_where_native_and_compiled(machine, native, compiled, expected):
-    machine(native=native)
+def test_auto_precision_is_bf16_only_where_native_and_compiled(pretend, native, compiled, expected):
+    pretend(native=native)
     resolved = runtime.resolve(compiled, "auto", "cpu", planned_updates=10**6)
     assert resolved.precision == expected and resolved.native_bf16 == native
 
 
-def test_explicit_bf16_where_emulated_warns_and_still_runs(machine):
-    machine(native=False)
+def test_explicit_bf16_where_emulated_warns_and_still_runs(pretend):
+    pretend(native=False)
     resolved = runtime.resolve(False, "bfloat16", "cpu", planned_updates=100)
     assert resolved.precision == "bfloat16"
     assert "WARNING" in resolved.precision_reason and "emulated" in resolved.precision_reason
     assert "15x slower" in resolved.precision_reason
-    machine(native=True)
+    pretend(native=True)
     assert "WARNING" not in runtime.resolve(False, "bfloat16", "cpu", 100).precision_reason
 
 
@@ -125,7 +126,7 @@ def test_a_metric_without_a_column_is_an_error(tmp_path):
     ],
 )
 def test_threads_per_worker_leave_the_cores_other_processes_keep_busy(workers, cores, busy, expected):
-    threads, why = runtime.threads_per_worker(workers, cores=cores, busy=busy)
+    threads, why = machine.threads_per_worker(workers, cores=cores, busy=busy)
     assert threads == expected
     assert f"{cores} cores" in why and f"{expected} torch thread" in why
     assert ("kept busy by other processes" in why) == (busy >= 0.5)
@@ -148,21 +149,21 @@ def _proc_stat(a, b, idle0, io0, steal, idle1, idle2, user1=100):
 def test_cpu_times_sum_the_per_core_lines_of_the_usable_cores(tmp_path, monkeypatch):
     stat = tmp_path / "stat"
     stat.write_text(_proc_stat(a=300, b=50, idle0=1_000, io0=40, steal=10, idle1=800, idle2=0))
-    monkeypatch.setattr(runtime, "PROC_STAT", str(stat))
+    monkeypatch.setattr(machine, "PROC_STAT", str(stat))
     # cpu0: busy user+system+steal 360 (the guest column is already in user's), idle+iowait 1,040;
     # cpu1: busy 200, idle 800. cpu2 and the all-cores line are not counted.
-    assert runtime._cpu_times({0, 1}) == (360 + 200, 1_400 + 1_000)
-    assert runtime._cpu_times({1}) == (200, 1_000)
+    assert machine._cpu_times({0, 1}) == (360 + 200, 1_400 + 1_000)
+    assert machine._cpu_times({1}) == (200, 1_000)
     stat.write_text("cpu0 1 2\n")  # a line too short to read
-    assert runtime._cpu_times({0}) is None
-    monkeypatch.setattr(runtime, "PROC_STAT", str(tmp_path / "missing"))
-    assert runtime._cpu_times({0}) is None
+    assert machine._cpu_times({0}) is None
+    monkeypatch.setattr(machine, "PROC_STAT", str(tmp_path / "missing"))
+    assert machine._cpu_times({0}) is None
 
 
 def test_busy_cores_is_the_busy_share_of_the_usable_cores_between_two_samples(tmp_path, monkeypatch):
     stat = tmp_path / "stat"
-    monkeypatch.setattr(runtime, "PROC_STAT", str(stat))
-    monkeypatch.setattr(runtime.os, "sched_getaffinity", lambda pid: {0, 1})
+    monkeypatch.setattr(machine, "PROC_STAT", str(stat))
+    monkeypatch.setattr(machine.os, "sched_getaffinity", lambda pid: {0, 1})
     slept = []
 
     def sleep(seconds):  # half a second at 100 jiffies/s: cpu0 busy 50 of 50, cpu1 25 of 50; cpu2 is not ours
@@ -173,24 +174,24 @@ def test_busy_cores_is_the_busy_share_of_the_usable_cores_between_two_samples(tm
     monkeypatch.setattr("time.sleep", sleep)
     monkeypatch.setattr("time.process_time", iter([10.0, 10.0]).__next__)  # this process idle meanwhile
     monkeypatch.setattr("time.monotonic", iter([0.0, 0.5]).__next__)
-    assert runtime.busy_cores(sample_s=0.5) == pytest.approx(1.5)  # what was busy before the first sample is not
+    assert machine.busy_cores(sample_s=0.5) == pytest.approx(1.5)  # what was busy before the first sample is not
     assert slept == [0.5]
 
 
 def test_busy_cores_leaves_out_this_process_own_cpu_time(tmp_path, monkeypatch):
     stat = tmp_path / "stat"
-    monkeypatch.setattr(runtime, "PROC_STAT", str(stat))
-    monkeypatch.setattr(runtime.os, "sched_getaffinity", lambda pid: {0, 1})
+    monkeypatch.setattr(machine, "PROC_STAT", str(stat))
+    monkeypatch.setattr(machine.os, "sched_getaffinity", lambda pid: {0, 1})
     stat.write_text(_proc_stat(a=300, b=0, idle0=1_000, io0=0, steal=0, idle1=800, idle2=0))
     busy_both = _proc_stat(a=350, b=0, idle0=1_000, io0=0, steal=0, user1=150, idle1=800, idle2=0)
     monkeypatch.setattr("time.sleep", lambda s: stat.write_text(busy_both))  # both cores busy
     monkeypatch.setattr("time.process_time", iter([10.0, 10.5]).__next__)  # half a core of it was ours
     monkeypatch.setattr("time.monotonic", iter([0.0, 0.5]).__next__)
-    assert runtime.busy_cores(sample_s=0.5) == pytest.approx(1.0)
+    assert machine.busy_cores(sample_s=0.5) == pytest.approx(1.0)
 
 
 def test_busy_cores_reads_this_machine():
-    assert 0.0 <= runtime.busy_cores(sample_s=0.2) <= runtime.os.cpu_count()
+    assert 0.0 <= machine.busy_cores(sample_s=0.2) <= machine.os.cpu_count()
 
 
 @pytest.mark.parametrize(
@@ -208,7 +209,7 @@ def test_busy_cores_reads_this_machine():
 def test_usable_cores_are_the_affinity_mask_capped_by_the_cgroup_quota(
     tmp_path, monkeypatch, affinity, v2, v1, expected
 ):
-    monkeypatch.setattr(runtime.os, "sched_getaffinity", lambda pid: affinity)
+    monkeypatch.setattr(machine.os, "sched_getaffinity", lambda pid: affinity)
     for name, text in (
         ("CGROUP_V2_CPU_MAX", v2),
         ("CGROUP_V1_CPU_QUOTA", v1 and v1[0]),
@@ -217,19 +218,19 @@ def test_usable_cores_are_the_affinity_mask_capped_by_the_cgroup_quota(
         path = tmp_path / name
         if text is not None:
             path.write_text(text + "\n")
-        monkeypatch.setattr(runtime, name, str(path))
-    assert runtime.usable_cores() == expected
+        monkeypatch.setattr(machine, name, str(path))
+    assert machine.usable_cores() == expected
 
 
 def test_a_run_beside_a_busy_core_takes_only_the_free_ones(write_spec, tmp_path, monkeypatch):
-    monkeypatch.setattr(runtime, "usable_cores", lambda: 2)
-    monkeypatch.setattr(runtime, "busy_cores", lambda: 1.0)  # another training holds one of the two cores
+    monkeypatch.setattr(machine, "usable_cores", lambda: 2)
+    monkeypatch.setattr(machine, "busy_cores", lambda: 1.0)  # another training holds one of the two cores
     spec = write_spec(TINY_HOPPER + "train: {random_steps: 50, learning_starts: 50, batch_size: 16, eval_every: 100}\n")
     messages, before = [], torch.get_num_threads()
     try:
         result = train(spec, steps=60, run_dir=tmp_path / "run", progress=False, log=messages.append)
         assert torch.get_num_threads() == 1
-        monkeypatch.setattr(runtime, "busy_cores", lambda: 0.0)  # the other training has ended
+        monkeypatch.setattr(machine, "busy_cores", lambda: 0.0)  # the other training has ended
         resume(result.run_dir, steps=80, progress=False, log=messages.append)
         assert torch.get_num_threads() == 1  # a resumed run continues with its own count
     finally:

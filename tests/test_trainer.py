@@ -5,8 +5,8 @@ import json
 import pytest
 import torch
 
-from bsn.runs import checkpoint
-from bsn.runs.run_dir import RunDir, read_csv
+from bsn.storage import checkpoint
+from bsn.storage.run_dir import RunDir, read_csv
 from bsn.training.trainer import Trainer, TrainingError, resume, train
 from conftest import TINY_HOPPER, broken_toolchain
 
@@ -138,7 +138,7 @@ def test_a_stop_during_an_evaluation_is_evaluated_again_on_resume(
     is taken at that step, and the resumed run evaluates it (once, with the returns an unstopped run
     gets) instead of going on without it; training and its logs are unchanged."""
     import bsn.training.trainer as trainer_module
-    from bsn.runs.run_dir import CsvLog
+    from bsn.storage.run_dir import CsvLog
 
     straight = run_tiny(write_spec, tmp_path, "straight")
     recorded = []  # what a results store (bsn compare's) received
@@ -401,16 +401,16 @@ def test_a_run_goes_only_into_a_new_or_empty_folder(write_spec, tmp_path):
 
 
 def test_more_threads_than_cores_warns(write_spec, tmp_path):
-    from bsn.training import runtime
+    from bsn import machine
 
     messages = []
     train(
         write_spec(TINY, "tiny.yaml"),
         steps=110,
         run_dir=tmp_path / "t",
-        threads=runtime.usable_cores() + 1,
+        threads=machine.usable_cores() + 1,
         progress=False,
         log=messages.append,
     )
-    assert any(m.startswith(f"warning: {runtime.usable_cores() + 1} threads on") for m in messages)
+    assert any(m.startswith(f"warning: {machine.usable_cores() + 1} threads on") for m in messages)
     torch.set_num_threads(1)

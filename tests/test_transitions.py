@@ -12,9 +12,9 @@ import pytest
 import torch
 
 from bsn.graph.resolve import resolve
-from bsn.runs import checkpoint
-from bsn.runs.run_dir import read_csv
 from bsn.spec.models import load_spec
+from bsn.storage import checkpoint
+from bsn.storage.run_dir import read_csv
 from bsn.training import envs
 from bsn.training.agent import BSACAgent
 from bsn.training.trainer import apply_overrides, train

@@ -1,3 +1,3 @@
-"""Step 6, the run directory and what is made from it: its files (`run_dir`), checkpoints, a trained
-policy loaded for use (`inference`), ONNX / TorchScript export, standalone code (`codegen`),
-videos and learning-curve plots."""
+"""Step 6, what is made from a finished run: a trained policy loaded for use (`inference`), ONNX and
+torch.export files (`export`), standalone code (`codegen`) and videos. The run's folder itself (files,
+checkpoints) is bsn.storage, below training."""

@@ -153,7 +153,7 @@ def _class_name(spec_name: str) -> str:
 
 def generate(spec: Spec, graph: StrategyGraph, obs_dim: int) -> str:
     """Source text of the standalone actor module."""
-    from bsn import __version__
+    from bsn.version import __version__
 
     actor: FactorizedActor = build_actor(graph, obs_dim, spec.policy)
     act_fn = _ACTIVATION[spec.policy.activation]

@@ -10,9 +10,9 @@ import torch
 from bsn.graph.resolve import resolve
 from bsn.graph.strategy import StrategyGraph
 from bsn.policy.actor import DeterministicPolicy, FactorizedActor, build_actor
-from bsn.runs import checkpoint
-from bsn.runs.run_dir import RunDir, RunError
 from bsn.spec.models import Spec
+from bsn.storage import checkpoint
+from bsn.storage.run_dir import RunDir, RunError
 
 
 def actor_weights(state: dict) -> dict[str, torch.Tensor]:

@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from bsn.runs.run_dir import EVALUATIONS, CsvLog
 from bsn.spec.models import CROSSQ_CRITIC_WIDTH
+from bsn.storage.run_dir import EVALUATIONS, CsvLog
 from bsn.training.evaluation import evaluate, evaluation_record, evaluation_row
 
 # rl-baselines3-zoo hyperparams/*.yml, MuJoCo entries (Hopper/Walker2d/Humanoid share them;

@@ -22,13 +22,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bsn.errors import BsnError
-from bsn.runs import checkpoint
-from bsn.runs.run_dir import RunDir, package_versions
+from bsn.machine import cpu_model
+from bsn.storage import checkpoint
+from bsn.storage.run_dir import RunDir, package_versions
 from bsn.study.baselines import CHECKPOINT_EVERY
 from bsn.study.evaluations import SEGMENT_SEPARATORS
 from bsn.study.results import ResultsDB
 from bsn.training.evaluation import EVAL_SEED_OFFSET
-from bsn.training.runtime import cpu_model
 
 SB3_ALGOS = ("sac", "td3", "ddpg", "ppo", "crossq")
 
@@ -89,8 +89,7 @@ def plan(
     """One picklable job per (algorithm, seed). Every bsn run of a comparison uses `precision` (float32
     unless asked otherwise), so a sweep spread over machines with and without native bf16 is not
     confounded by it."""
-    import bsn
-    from bsn.spec import OverrideError, apply_overrides
+    from bsn.spec import OverrideError, apply_overrides, load_spec
     from bsn.training.runtime import DeviceError, resolve_device
 
     try:
@@ -105,7 +104,7 @@ def plan(
         # algorithm) and the evaluation protocol; not the device, which changes speed, not results.
         what = {"eval_every": eval_every, "eval_episodes": eval_episodes}
         if algo.spec_path is not None:
-            spec = bsn.load_spec(algo.spec_path)
+            spec = load_spec(algo.spec_path)
             if spec.robot.env is None:
                 kind = "urdf" if spec.robot.urdf is not None else "mjcf"
                 raise CompareError(
@@ -438,7 +437,7 @@ def _threads_per_run(threads: int | None, workers: int, jobs: int, use_ray: bool
     """Each run's torch threads: `threads` if given; for local workers the cores other processes
     leave free, shared among the runs that will run at once; for Ray tasks (which may run on other
     machines, so this one's load says nothing) this machine's cores over `workers`."""
-    from bsn.training.runtime import thread_count, threads_per_worker, usable_cores
+    from bsn.machine import thread_count, threads_per_worker, usable_cores
 
     at_once = max(1, min(workers, jobs))
     if threads is not None:

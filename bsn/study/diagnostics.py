@@ -27,7 +27,7 @@ from typing import NamedTuple
 import numpy as np
 
 from bsn.errors import BsnError
-from bsn.runs.run_dir import RunDir, read_csv
+from bsn.storage.run_dir import RunDir, read_csv
 from bsn.study.evaluations import read_table
 from bsn.study.results import ResultsDB
 

@@ -134,7 +134,7 @@ def from_db(db: ResultsDB, env: str, include_unfinished: bool = True) -> list[Ev
 def from_run_dirs(run_dirs: Iterable[str | Path]) -> list[Evaluation]:
     """Every evaluation of `bsn train` run directories: algo = the spec's name, seed and commit as
     the run recorded them."""
-    from bsn.runs.run_dir import RunDir, read_json
+    from bsn.storage.run_dir import RunDir, read_json
 
     rows: dict[tuple, Evaluation] = {}
     seen: dict[tuple[str, int], str | Path] = {}

@@ -19,12 +19,13 @@ from typing import Any
 import numpy as np
 import torch
 
+from bsn import machine
 from bsn.errors import BsnError
 from bsn.graph.resolve import resolve
-from bsn.runs import checkpoint
-from bsn.runs.run_dir import CsvLog, RunDir, RunError, package_versions, write_json
 from bsn.spec.models import Spec, load_spec
 from bsn.spec.overrides import OverrideError, apply_overrides
+from bsn.storage import checkpoint
+from bsn.storage.run_dir import CsvLog, RunDir, RunError, package_versions, write_json
 from bsn.training import envs
 from bsn.training import runtime as runtimes
 from bsn.training.agent import BSACAgent
@@ -282,7 +283,7 @@ class Trainer:
         self.env.close()
         self.eval_env.close()
         if self.evaluations:
-            from bsn.runs.plots import plot_learning_curve
+            from bsn.storage.curve import plot_learning_curve
 
             plot_learning_curve(self.files.evaluations_file, self.files.curve_file, title=self.spec.name)
 
@@ -394,14 +395,14 @@ def train(
         raise TrainingError(f"{run_dir} is a file, not a folder: pick another --run-dir")
     if run_dir.is_dir() and any(run_dir.iterdir()):  # a run's files would mix with what is there
         raise TrainingError(f"{run_dir} holds other files: give a new or an empty folder as --run-dir")
-    if threads is not None and threads > runtimes.usable_cores():
+    if threads is not None and threads > machine.usable_cores():
         log(
-            f"warning: {threads} threads on {runtimes.usable_cores()} usable cores: threads that share a core "
+            f"warning: {threads} threads on {machine.usable_cores()} usable cores: threads that share a core "
             "slow every update down; fewer is faster"
         )
     if threads is None:  # the cores other processes leave free: more threads than cores is the costly mistake
-        threads, why = runtimes.threads_per_worker(1)
-        if threads < runtimes.usable_cores():
+        threads, why = machine.threads_per_worker(1)
+        if threads < machine.usable_cores():
             log(f"threads: {why} (threads= to choose)")
     runtime = _resolve_runtime(spec.train, spec.train.total_steps, 0, threads, log)
     trainer = Trainer(spec, run_dir, seed, spec.train.total_steps, threads, progress, spec_text, runtime)

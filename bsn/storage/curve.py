@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from bsn.runs.run_dir import read_csv
+from bsn.storage.run_dir import read_csv
 
 
 def plot_learning_curve(evaluations_csv: Path, out: Path, title: str = "") -> Path:

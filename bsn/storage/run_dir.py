@@ -87,7 +87,7 @@ class RunDir:
 
     def checkpoints(self) -> list[Path]:
         """Checkpoint files, oldest first."""
-        from bsn.runs import checkpoint
+        from bsn.storage import checkpoint
 
         return checkpoint.checkpoints(self.checkpoint_dir)
 
