@@ -19,9 +19,9 @@ SELECTED = {  # module -> the functions or classes (qualified names) to mutate; 
     "bsn/training/losses.py": None,
     "bsn/policy/critics.py": None,
     "bsn/policy/actor.py": None,
-    "bsn/training/update.py": ["actor_critic_update", "EagerSteps", "FunctionalSteps"],
+    "bsn/training/update.py": ["actor_critic_update", "update_targets", "EagerOptimizers", "FunctionalOptimizers"],
     "bsn/training/adam.py": ["adam_", "fused_adam_"],
-    "bsn/training/agent.py": ["BSACAgent.__init__", "BSACAgent.alpha", "BSACAgent.update_targets", "BSACAgent.update"],
+    "bsn/training/agent.py": ["BSACAgent.__init__", "BSACAgent.alpha", "BSACAgent.update"],
     "bsn/training/trainer.py": ["Trainer._env_step", "Trainer._learning"],
 }
 

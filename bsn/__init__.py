@@ -7,7 +7,6 @@ from bsn.errors import Problem, RobotModelError, SpecError
 from bsn.graph.resolve import check, resolve, robot_for
 from bsn.graph.strategy import StrategyGraph, TacticNode
 from bsn.spec.models import Spec, load_spec
-
 from bsn.version import __version__
 
 
@@ -26,6 +25,7 @@ def resume(run_dir, **kwargs):
 
 
 __all__ = [
+    "__version__",
     "Problem",
     "RobotModelError",
     "Spec",

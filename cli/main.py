@@ -505,19 +505,19 @@ def results_export(
     rows already in the file that the workspace no longer has are kept. With RUN_DIRS: their
     evaluations (algo = each spec's name) into OUT/ENV_evaluations.csv for the one --env given."""
     from bsn.storage.run_dir import RunError
-    from bsn.study import diagnostics as tactics
+    from bsn.study import diagnostics as tactic_diagnostics
     from bsn.study.evaluations import EvaluationsError, export, export_runs, from_run_dirs
     from bsn.study.results import ResultsDB, ResultsError
 
     if run_dirs:
         if not env or len(env) != 1:
             raise _fail("exporting run directories needs one --env NAME (the file is OUT/NAME_evaluations.csv)")
-        with _user_errors(RunError, EvaluationsError, tactics.DiagnosticsError, OSError):
+        with _user_errors(RunError, EvaluationsError, tactic_diagnostics.DiagnosticsError, OSError):
             done = export(from_run_dirs(run_dirs), out_dir, env[0])
             out.print(f"{done.path}: {done.rows} rows ({done.added} new, {done.changed} changed)", soft_wrap=True)
-            _print_tactics(*tactics.export(tactics.from_run_dirs(run_dirs), out_dir, env[0]))
+            _print_tactics(*tactic_diagnostics.export(tactic_diagnostics.from_run_dirs(run_dirs), out_dir, env[0]))
         return
-    with _user_errors(ResultsError, EvaluationsError, tactics.DiagnosticsError, RunError, OSError):
+    with _user_errors(ResultsError, EvaluationsError, tactic_diagnostics.DiagnosticsError, RunError, OSError):
         db = ResultsDB.open_existing(workspace)
         for name in env or sorted({r["env"] for r in db.runs()}):
             done = export(db, out_dir, name, include_unfinished=not finished_only)
@@ -531,7 +531,7 @@ def results_export(
                 f"{export_runs(db, out_dir, name, include_unfinished=not finished_only)}: what ran, where and for how long",
                 soft_wrap=True,
             )
-            _print_tactics(*tactics.export(db, out_dir, name, include_unfinished=not finished_only))
+            _print_tactics(*tactic_diagnostics.export(db, out_dir, name, include_unfinished=not finished_only))
 
 
 def _print_tactics(path: Path, rows: int) -> None:
@@ -578,7 +578,7 @@ def plot(
     returns and of each algorithm against --reference, per env; from results.db or from the CSVs
     `bsn results export` writes."""
     from bsn.storage.run_dir import RunError
-    from bsn.study import diagnostics as tactics
+    from bsn.study import diagnostics as tactic_diagnostics
     from bsn.study.evaluations import EvaluationsError, find, read_runs, runs_from_db, runs_path
     from bsn.study.report import load_csv, load_curves
     from bsn.study.results import ResultsDB, ResultsError
@@ -587,7 +587,7 @@ def plot(
     if run_dirs:
         if not diagnostics:
             raise _fail("run directories are drawn with --diagnostics")
-        with _user_errors(tactics.DiagnosticsError, RunError, OSError):
+        with _user_errors(tactic_diagnostics.DiagnosticsError, RunError, OSError):
             _draw_tactics_of(run_dirs, out_dir or workspace / "plots")
         return
     if csv or from_dir:
@@ -602,7 +602,7 @@ def plot(
                     _draw_env(curves, out_dir or path.parent, reference, ran)
                     _draw_committed_tactics(path.parent, curves.env, out_dir or path.parent, diagnostics)
         return
-    with _user_errors(ResultsError, RunError, tactics.DiagnosticsError, OSError):
+    with _user_errors(ResultsError, RunError, tactic_diagnostics.DiagnosticsError, OSError):
         db = ResultsDB.open_existing(workspace)
         target = out_dir or workspace / "plots"
         for name in env or sorted({r["env"] for r in db.runs()}):
@@ -611,37 +611,37 @@ def plot(
                 err.print(f"{name}: no evaluations yet")
                 continue
             _draw_env(curves, target, reference, runs_from_db(db, name))
-            found = [run.curves for run in tactics.workspace_runs(db, name)] if diagnostics else []
+            found = [run.curves for run in tactic_diagnostics.workspace_runs(db, name)] if diagnostics else []
             if diagnostics and not found:
                 err.print(f"{name}: no bsn run directory with per-tactic metrics here")
             elif diagnostics:
-                out.print(f"wrote {tactics.plot_tactics(found, target / f'{name}_tactics.png', name)}")
+                out.print(f"wrote {tactic_diagnostics.plot_tactics(found, target / f'{name}_tactics.png', name)}")
 
 
 def _draw_committed_tactics(folder: Path, env: str, target: Path, asked: bool) -> None:
     """ENV_tactics.png from FOLDER/ENV_tactics.csv, where `bsn results export` wrote one: each
     algorithm's tactics averaged over its seeds."""
-    from bsn.study import diagnostics as tactics
+    from bsn.study import diagnostics as tactic_diagnostics
 
-    path = tactics.csv_path(folder, env)
+    path = tactic_diagnostics.csv_path(folder, env)
     if not path.exists():
         if asked:
             err.print(f"{env}: no {path.name} in {folder} (bsn results export writes it from a workspace)")
         return
-    curves = tactics.by_algorithm(tactics.read(path))
+    curves = tactic_diagnostics.by_algorithm(tactic_diagnostics.read(path))
     if not curves:
         err.print(f"{path}: no rows, so no {env}_tactics.png")
         return
     title = f"{env}: per-tactic entropy and temperature, mean over seeds"
-    out.print(f"wrote {tactics.plot_tactics(curves, target / f'{env}_tactics.png', title)}")
+    out.print(f"wrote {tactic_diagnostics.plot_tactics(curves, target / f'{env}_tactics.png', title)}")
 
 
 def _draw_tactics_of(run_dirs: list[Path], target: Path) -> None:
     """ENV_tactics.png per env of the runs given."""
-    from bsn.study import diagnostics as tactics
+    from bsn.study import diagnostics as tactic_diagnostics
 
-    for name, found in sorted(tactics.by_env(run_dirs).items()):
-        out.print(f"wrote {tactics.plot_tactics(found, target / f'{name}_tactics.png', name)}")
+    for name, found in sorted(tactic_diagnostics.by_env(run_dirs).items()):
+        out.print(f"wrote {tactic_diagnostics.plot_tactics(found, target / f'{name}_tactics.png', name)}")
 
 
 def _draw_env(curves, target: Path, references: list[str], runs=()) -> None:

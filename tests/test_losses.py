@@ -117,7 +117,7 @@ def test_q_target_does_not_bootstrap_from_terminal_states():
     assert (y[~terminal] - SCALE * batch.reward[~terminal]).abs().min() > 1.0
 
 
-def test_v_target_q_target():
+def test_the_q_target_from_a_value_network_is_the_td_target_of_v_prime():
     batch, _, _, g = data(3)
     v_next = torch.randn(B, generator=g)
     seen = []
@@ -126,7 +126,7 @@ def test_v_target_q_target():
         seen.append(obs)
         return v_next
 
-    y = losses.v_target_q_target(batch, value_target, GAMMA, SCALE)
+    y = losses.q_target_from_value(batch, value_target, GAMMA, SCALE)
     assert seen == [batch.next_obs]
     want = torch.stack([SCALE * batch.reward[b] + GAMMA * (1 - batch.done[b]) * v_next[b] for b in range(B)])
     torch.testing.assert_close(y, want)
@@ -158,7 +158,9 @@ def test_value_loss_regresses_v_on_min_q_minus_the_entropy_term(aggregation, tem
         return v
 
     actor, critic = StubActor(node_lp), StubCritic(q)
-    loss = losses.value_loss(value, critic, actor, batch.obs, alpha, fresh(aggregation))
+    loss = losses.value_regression(
+        value, batch.obs, losses.value_target(critic, actor, batch.obs, alpha, fresh(aggregation))
+    )
     assert actor.seen == [batch.obs] and seen == [batch.obs] and critic.seen[0][0] is batch.obs
     e = entropy_by_hand(node_lp, alpha, aggregation)
     target = torch.stack([min(q[0, b], q[1, b]) - e[b] for b in range(B)])

@@ -219,9 +219,9 @@ def test_a_second_stop_during_the_checkpoint_save_saves_it_again(write_spec, tmp
 
 
 def test_a_failed_compilation_is_reported_and_training_goes_on_eagerly(write_spec, tmp_path, monkeypatch):
-    from bsn.training import update as updates
+    from bsn.training import agent
 
-    monkeypatch.setattr(updates, "compiled", broken_toolchain)
+    monkeypatch.setattr(agent, "compiled", broken_toolchain)
     messages = []
     fallback = run_tiny(write_spec, tmp_path, "fallback", overrides=["train.compile=true"], log=messages.append)
     eager = run_tiny(write_spec, tmp_path, "eager")
@@ -341,7 +341,7 @@ def test_a_signal_inside_a_step_stops_between_steps_and_resumes_exactly(
     import os
     import signal
 
-    from bsn.training import update as updates
+    from bsn.training import update
     from bsn.training.buffer import ReplayBuffer
 
     straight = run_tiny(write_spec, tmp_path, "straight")
@@ -362,7 +362,7 @@ def test_a_signal_inside_a_step_stops_between_steps_and_resumes_exactly(
 
         monkeypatch.setattr(ReplayBuffer, "add", add)
     else:
-        real_critic_step = updates.EagerSteps.critic_step
+        real_critic_step = update.EagerOptimizers.critic_step
         calls = []
 
         def critic_step(self, objective):
@@ -372,7 +372,7 @@ def test_a_signal_inside_a_step_stops_between_steps_and_resumes_exactly(
                 send_once()
             return out
 
-        monkeypatch.setattr(updates.EagerSteps, "critic_step", critic_step)
+        monkeypatch.setattr(update.EagerOptimizers, "critic_step", critic_step)
     previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     try:
         stopped = run_tiny(write_spec, tmp_path, "resumed")

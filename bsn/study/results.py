@@ -13,8 +13,12 @@ import time
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Literal
 
 from bsn.errors import BsnError
+
+# What the runs table's status column holds.
+RunStatus = Literal["pending", "running", "finished", "failed", "interrupted"]
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS runs (
@@ -96,7 +100,7 @@ class ResultsDB:
         steps: int,
         config: dict,
         versions: dict,
-        status: str,
+        status: RunStatus,
         spec_hash: str | None = None,
         run_dir: str | None = None,
     ) -> int:
@@ -124,7 +128,7 @@ class ResultsDB:
             )
             return int(conn.execute("SELECT id FROM runs WHERE key = ?", (key,)).fetchone()[0])
 
-    def set_status(self, run_id: int, status: str, *, wall_s: float | None = None, message: str | None = None) -> None:
+    def set_status(self, run_id: int, status: RunStatus, *, wall_s: float | None = None, message: str | None = None) -> None:
         """`wall_s` is this session's time on the run: it adds to what earlier sessions spent."""
         with self._transaction() as conn:
             conn.execute(

@@ -83,7 +83,7 @@ def fused_adam_(group: AdamGroup, grads: list[torch.Tensor]) -> None:
 def adam_(group: AdamGroup, grads: list[torch.Tensor]) -> tuple[torch.Tensor, torch.Tensor]:
     """The fused kernel's formula written out, in place (traced by torch.compile). Returns the group's
     bias-correction scalars, one per parameter, which the compiled function returns so that Inductor
-    stores them (see `update.FunctionalSteps`)."""
+    stores them (see `update.FunctionalOptimizers`)."""
     beta1, beta2 = group.beta1, group.beta2
     t = torch.stack(group.steps).double() + 1  # the kernel's scalars are doubles; the tensors stay float32
     step_size = group.lr / (1 - beta1**t)

@@ -18,9 +18,9 @@ from bsn.policy.critics import QEnsemble, RenormQEnsemble, ValueNet
 from bsn.policy.networks import EnsembleMLP
 from bsn.spec.models import PolicySettings, TrainConfig
 from bsn.training import runtime as runtimes
-from bsn.training import update as updates
 from bsn.training.adam import adam_lists
 from bsn.training.buffer import Batch
+from bsn.training.update import EagerOptimizers, UpdateResult, actor_critic_update, compiled, metric_names, metrics
 
 # What an update reports of its actor and temperature step.
 ACTOR_FIELDS = ("actor_loss", "temperature_loss", "log_prob", "node_log_prob")
@@ -91,7 +91,7 @@ class BSACAgent(nn.Module):
         # result, which the metrics of an update without one report.
         self.updates = 0
         self._last_actor_step: dict[str, torch.Tensor] | None = None
-        self._eager_steps = updates.EagerSteps(self)
+        self._eager_optimizers = EagerOptimizers(self)
         # set when torch.compile failed at the first update (the update then runs eagerly)
         self.compile_error: str | None = None
         self._compiled = False
@@ -108,16 +108,7 @@ class BSACAgent(nn.Module):
     def device(self) -> torch.device:
         return self.log_alpha.device
 
-    def update_targets(self) -> None:
-        """Polyak averaging of the target networks (call under no_grad); CrossQ has none."""
-        if self.critic_target is None and self.value is None:
-            return
-        if self.value is None:
-            torch._foreach_lerp_(list(self.critic_target.parameters()), list(self.critic.parameters()), self.cfg.tau)
-        else:
-            torch._foreach_lerp_(list(self.value_target.parameters()), list(self.value.parameters()), self.cfg.tau)
-
-    def _compiled_update(self, batch: Batch, alpha: torch.Tensor, actor_due: bool) -> updates.UpdateResult | None:
+    def _compiled_update(self, batch: Batch, alpha: torch.Tensor, actor_due: bool) -> UpdateResult | None:
         """The update as one compiled graph, or None when the compiler failed (then: eager from now on)."""
         critic_groups, actor_groups = adam_lists(self.critic_opt), adam_lists(self.actor_opt)
         device = self.runtime.device
@@ -130,7 +121,7 @@ class BSACAgent(nn.Module):
             # Gradients come from torch.func inside; outside, no_grad makes it an inference graph
             # (no autograd graph around it, nothing saved for a backward that never runs).
             with torch.no_grad():
-                result, _ = updates.compiled(device)(self, batch, alpha, critic_groups, actor_groups, actor_due)
+                result, _ = compiled(device)(self, batch, alpha, critic_groups, actor_groups, actor_due)
         except torch._dynamo.exc.BackendCompilerFailed as err:  # e.g. no C++ compiler: train on eagerly
             if self._compiled:
                 raise  # it compiled and ran before: a real error, not a missing toolchain
@@ -154,17 +145,17 @@ class BSACAgent(nn.Module):
         if self.runtime.compile and self.compile_error is None:
             result = self._compiled_update(batch, alpha, actor_due)
         if result is None:
-            result = updates.actor_critic_update(self, batch, alpha, self._eager_steps, actor_due)
-        check = result.check()
+            result = actor_critic_update(self, batch, alpha, self._eager_optimizers, actor_due)
+        losses_sum = result.losses_sum()
         if actor_due and self.cfg.policy_delay > 1:  # detached: copies and checkpoints hold no autograd graph
             self._last_actor_step = {name: getattr(result, name).detach() for name in ACTOR_FIELDS}
         if not want_metrics:
-            return check, {}
+            return losses_sum, {}
         if not actor_due:
             result = self._with_last_actor_step(result)
-        return check, updates.metrics(result, self.alpha, self.actor.graph.order, self.value is not None)
+        return losses_sum, metrics(result, self.alpha, self.actor.graph.order, self.value is not None)
 
-    def _with_last_actor_step(self, result: updates.UpdateResult) -> updates.UpdateResult:
+    def _with_last_actor_step(self, result: UpdateResult) -> UpdateResult:
         last = self._last_actor_step
         if last is None:
             nan = result.actor_loss.new_full((), float("nan"))
@@ -178,7 +169,7 @@ class BSACAgent(nn.Module):
 
     def metric_names(self) -> list[str]:
         """The names `update(..., want_metrics=True)` returns, in column order."""
-        return updates.metric_names(self.actor.graph.order, self.value is not None)
+        return metric_names(self.actor.graph.order, self.value is not None)
 
     # -- checkpoints -------------------------------------------------------------
     def training_state(self) -> dict:

@@ -14,7 +14,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from datetime import datetime
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 import torch
@@ -43,7 +43,7 @@ class TrainingError(BsnError):
 class TrainResult:
     run_dir: Path
     step: int
-    status: str  # "finished" or "interrupted"
+    status: Literal["finished", "interrupted"]
     evaluations: list[dict] = field(default_factory=list)  # {"step", "mean", "std", "returns"}
 
     @property

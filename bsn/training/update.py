@@ -14,9 +14,10 @@ take (s, a) and (s', a') in one batch-renormalised training pass whose next-stat
 the target (1 and 2 in one); the pass's batch statistics join the running ones after the critic step;
 and the actor and temperature step (3, against the critics in evaluation mode) only on every
 `policy_delay`-th update. There is nothing to average in 4.
-How a gradient step is taken is the only thing that differs between the two forms:
-`EagerSteps` (backward() and torch's fused Adam kernel) and `FunctionalSteps` (torch.func gradients
-and the written-out Adam, so `torch.compile` captures the whole update as one graph, `compiled()`).
+How a gradient step is taken is the only thing that differs between the two forms (the optimisers
+passed in): `EagerOptimizers` (backward() and torch's fused Adam kernel) and `FunctionalOptimizers`
+(torch.func gradients and the written-out Adam, so `torch.compile` captures the whole update as one
+graph, `compiled()`).
 """
 
 from __future__ import annotations
@@ -44,8 +45,8 @@ class UpdateResult(NamedTuple):
     log_prob: torch.Tensor  # [B] joint log pi of the fresh sample
     node_log_prob: torch.Tensor  # [m, B] per tactic, graph order
 
-    def check(self) -> torch.Tensor:
-        """A scalar that is finite only if every loss is."""
+    def losses_sum(self) -> torch.Tensor:
+        """The sum of every loss, detached: finite only if every loss is (the trainer's NaN check)."""
         return (self.critic_total + self.actor_loss + self.temperature_loss).detach()
 
 
@@ -78,9 +79,9 @@ def metrics(result: UpdateResult, alpha: torch.Tensor, tactics: list[str], value
     return values
 
 
-def actor_critic_update(agent, batch, alpha: torch.Tensor, steps, actor_due: bool = True) -> UpdateResult:
+def actor_critic_update(agent, batch, alpha: torch.Tensor, optimizers, actor_due: bool = True) -> UpdateResult:
     """One update of `agent` (a BSACAgent) in place. `alpha` is the temperature before the update,
-    detached; `steps` takes the gradient steps (EagerSteps or FunctionalSteps); `actor_due`: whether
+    detached; `optimizers` take the gradient steps (EagerOptimizers or FunctionalOptimizers); `actor_due`: whether
     this update also steps the actor and the temperature (every `policy_delay`-th update). Without
     it, the result's actor fields are zeros (the agent reports its last actor step's instead)."""
     cfg = agent.cfg
@@ -95,7 +96,7 @@ def actor_critic_update(agent, batch, alpha: torch.Tensor, steps, actor_due: boo
             batch, agent.actor, agent.critic_target, alpha, cfg.gamma, cfg.reward_scale, cfg.entropy
         )
     else:
-        target = losses.v_target_q_target(batch, agent.value_target, cfg.gamma, cfg.reward_scale)
+        target = losses.q_target_from_value(batch, agent.value_target, cfg.gamma, cfg.reward_scale)
         v_target = losses.value_target(agent.critic, agent.actor, batch.obs, alpha, cfg.entropy)
 
     def critic_objective(critic, value):
@@ -123,7 +124,7 @@ def actor_critic_update(agent, batch, alpha: torch.Tensor, steps, actor_due: boo
         return a_loss + t_loss, (a_loss, t_loss, pi.log_prob, pi.node_log_prob)
 
     def critic_step():
-        critic_total, (q_loss, v_loss, q, stats) = steps.critic_step(critic_objective)
+        critic_total, (q_loss, v_loss, q, stats) = optimizers.critic_step(critic_objective)
         if stats:  # CrossQ: the pass's batch statistics join the running ones after the step
             agent.critic.commit(stats)
         return critic_total, q_loss, v_loss, q
@@ -137,7 +138,7 @@ def actor_critic_update(agent, batch, alpha: torch.Tensor, steps, actor_due: boo
                 alpha.new_zeros(batch_size),
                 alpha.new_zeros(len(agent.actor.node_action_dims), batch_size),
             )
-        return steps.actor_step(actor_objective)[1]
+        return optimizers.actor_step(actor_objective)[1]
 
     if cfg.update_order == "critics_first":  # the actor is trained against the updated critics
         critic_total, q_loss, v_loss, q = critic_step()
@@ -146,11 +147,20 @@ def actor_critic_update(agent, batch, alpha: torch.Tensor, steps, actor_due: boo
         a_loss, t_loss, log_prob, node_log_prob = actor_step()
         critic_total, q_loss, v_loss, q = critic_step()
     with torch.no_grad():
-        agent.update_targets()
+        update_targets(agent)
     return UpdateResult(critic_total, q_loss, v_loss, q, a_loss, t_loss, log_prob, node_log_prob)
 
 
-class EagerSteps:
+def update_targets(agent) -> None:
+    """Step 4, Polyak averaging: target <- (1 - tau) target + tau online, for the twin critics (or V for
+    the paper's layout). CrossQ has no target networks."""
+    if agent.cfg.algorithm == "crossq":
+        return
+    online, target = (agent.critic, agent.critic_target) if agent.value is None else (agent.value, agent.value_target)
+    torch._foreach_lerp_(list(target.parameters()), list(online.parameters()), agent.cfg.tau)
+
+
+class EagerOptimizers:
     """Gradient steps with backward() and torch's fused Adam kernel on the agent's optimisers."""
 
     def __init__(self, agent):
@@ -182,7 +192,7 @@ class EagerSteps:
         return loss, aux
 
 
-class FunctionalSteps:
+class FunctionalOptimizers:
     """Gradient steps with torch.func and the written-out Adam, for `torch.compile` (one graph).
 
     The Adam bias-correction scalars are collected in `scalars` and returned from the compiled
@@ -247,11 +257,11 @@ class FunctionalSteps:
 
 
 def functional_update(agent, batch, alpha: torch.Tensor, critic_groups, actor_groups, actor_due: bool = True):
-    """`actor_critic_update` with FunctionalSteps; returns (UpdateResult, Adam's bias-correction scalars).
+    """`actor_critic_update` with FunctionalOptimizers; returns (UpdateResult, Adam's bias-correction scalars).
     Compiled once per value of `actor_due` (a Python bool: dynamo specialises on it)."""
-    steps = FunctionalSteps(agent, critic_groups, actor_groups)
-    result = actor_critic_update(agent, batch, alpha, steps, actor_due)
-    return result, steps.scalars
+    optimizers = FunctionalOptimizers(agent, critic_groups, actor_groups)
+    result = actor_critic_update(agent, batch, alpha, optimizers, actor_due)
+    return result, optimizers.scalars
 
 
 @functools.cache
