@@ -4,7 +4,6 @@ into a clear message and a non-zero exit code."""
 from __future__ import annotations
 
 import json
-from collections.abc import Callable
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
@@ -14,6 +13,7 @@ from rich.console import Console
 
 import bsn
 from bsn.errors import SpecError
+from bsn.training.signals import stop_on_sigterm
 
 app = typer.Typer(
     help="Bayesian Strategy Networks: declarative structured policies for robots.",
@@ -38,9 +38,9 @@ def _print_problems(exc: SpecError) -> None:
 
 
 @contextmanager
-def _user_errors(*known: type[Exception]):
-    """A SpecError prints its FILE:LINE:COL problems, any other bsn error (BsnError) or a `known` one
-    (OSError where files are written) its message; both exit 1. Python's own exceptions (bugs)
+def _user_errors():
+    """A SpecError prints its FILE:LINE:COL problems, any other bsn error (BsnError) or an OSError (a
+    file that cannot be read or written) its message; both exit 1. Python's own exceptions (bugs)
     are not caught here: they keep their traceback."""
     from bsn.errors import BsnError
 
@@ -49,43 +49,8 @@ def _user_errors(*known: type[Exception]):
     except SpecError as exc:
         _print_problems(exc)
         raise typer.Exit(1) from None
-    except (BsnError, *known) as exc:
+    except (BsnError, OSError) as exc:
         raise _fail(str(exc)) from None
-
-
-@contextmanager
-def _stop_on_sigterm(on_first: Callable[[], None] | None = None, on_exit: Callable[[], None] | None = None):
-    """SIGTERM (from `timeout`, `kill`, a batch scheduler ending a job) stops training as Ctrl-C
-    does: the run saves a checkpoint and can be resumed, instead of losing what it did since the
-    last one. Only the first SIGTERM does: `timeout` sends one to the command and another to its
-    process group, and a second KeyboardInterrupt would cut that checkpoint short (SIGKILL still
-    ends it at once). The KeyboardInterrupt can be lost (library code with a bare `except:` may
-    swallow it; it happened once in a study run), so the first signal is also recorded: the list
-    this yields is non-empty from then on, for the trainer's `should_stop` to read every step, and
-    `on_first` is called. The previous handler comes back afterwards (the CLI also runs inside
-    tests), and `on_exit` is called."""
-    import signal
-    import threading
-
-    received: list[int] = []
-    if threading.current_thread() is not threading.main_thread():  # only the main thread may set one
-        yield received
-        return
-
-    def first_only(signum, frame) -> None:
-        if not received:
-            received.append(signum)
-            if on_first is not None:
-                on_first()
-            raise KeyboardInterrupt
-
-    previous = signal.signal(signal.SIGTERM, first_only)
-    try:
-        yield received
-    finally:
-        signal.signal(signal.SIGTERM, previous)
-        if on_exit is not None:
-            on_exit()
 
 
 def _headless_gl() -> None:
@@ -142,12 +107,12 @@ def draw(
 
         if output.suffix.lower() != ".png":
             raise _fail("--render writes a .png")
-        with _user_errors(OSError):
+        with _user_errors():
             loaded = bsn.load_spec(spec)
             written = draw_with_render(bsn.resolve(loaded), mujoco_model_for(loaded), output)
         out.print(f"wrote {written}")
         return
-    with _user_errors(OSError):
+    with _user_errors():
         graph = bsn.resolve(bsn.load_spec(spec))
         written = draw_graph(graph, output, robot=robot)
     out.print(f"wrote {written}")
@@ -245,16 +210,12 @@ def train(
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
 ) -> None:
     """Train a spec with BSAC (or continue a run with --resume)."""
-    from bsn.errors import RobotModelError
-    from bsn.storage.checkpoint import CheckpointError
-    from bsn.training.envs import EnvError
-    from bsn.training.trainer import TrainingError
     from bsn.training.trainer import resume as resume_run
     from bsn.training.trainer import train as train_run
 
     with (
-        _stop_on_sigterm() as stop_received,
-        _user_errors(TrainingError, CheckpointError, EnvError, RobotModelError, OSError),
+        stop_on_sigterm() as stop_received,
+        _user_errors(),
     ):
         should_stop = lambda: bool(stop_received)  # noqa: E731 - a lost KeyboardInterrupt still stops the run
         if resume is not None:
@@ -330,7 +291,7 @@ def export(
     from bsn.runs.export import export_policy
     from bsn.runs.inference import load_policy
 
-    with _user_errors(OSError):
+    with _user_errors():
         written = export_policy(load_policy(run_dir), format, output)
     out.print(f"wrote {written}")
 
@@ -411,12 +372,12 @@ def compare(
     ] = None,
 ) -> None:
     """Run bsn specs and SB3 baselines on the same env, budget, seeds and evaluation protocol."""
-    from bsn.study.compare import CompareError, parse_algos, set_stop_requested
     from bsn.study.compare import compare as run_compare
+    from bsn.study.compare import parse_algos, set_stop_requested
 
     try:
         stop = dict(on_first=lambda: set_stop_requested(True), on_exit=lambda: set_stop_requested(False))
-        with _stop_on_sigterm(**stop), _user_errors(CompareError):
+        with stop_on_sigterm(**stop), _user_errors():
             outcomes = run_compare(
                 env,
                 parse_algos(algos),
@@ -460,9 +421,9 @@ def runs(
     """List the runs in a workspace's results store."""
     from rich.table import Table
 
-    from bsn.study.results import ResultsDB, ResultsError
+    from bsn.study.results import ResultsDB
 
-    with _user_errors(ResultsError):
+    with _user_errors():
         db = ResultsDB.open_existing(workspace)
     table = Table("env", "algo", "seed", "steps", "status", "evals", "last step", "last return", "wall (min)")
     for run in db.runs(env=env, algo=algo, status=status):
@@ -504,20 +465,19 @@ def results_export(
     """Write every evaluation of a workspace to OUT/ENV_evaluations.csv, one row per (algo, seed, step);
     rows already in the file that the workspace no longer has are kept. With RUN_DIRS: their
     evaluations (algo = each spec's name) into OUT/ENV_evaluations.csv for the one --env given."""
-    from bsn.storage.run_dir import RunError
     from bsn.study import diagnostics as tactic_diagnostics
-    from bsn.study.evaluations import EvaluationsError, export, export_runs, from_run_dirs
-    from bsn.study.results import ResultsDB, ResultsError
+    from bsn.study.evaluations import export, export_runs, from_run_dirs
+    from bsn.study.results import ResultsDB
 
     if run_dirs:
         if not env or len(env) != 1:
             raise _fail("exporting run directories needs one --env NAME (the file is OUT/NAME_evaluations.csv)")
-        with _user_errors(RunError, EvaluationsError, tactic_diagnostics.DiagnosticsError, OSError):
+        with _user_errors():
             done = export(from_run_dirs(run_dirs), out_dir, env[0])
             out.print(f"{done.path}: {done.rows} rows ({done.added} new, {done.changed} changed)", soft_wrap=True)
             _print_tactics(*tactic_diagnostics.export(tactic_diagnostics.from_run_dirs(run_dirs), out_dir, env[0]))
         return
-    with _user_errors(ResultsError, EvaluationsError, tactic_diagnostics.DiagnosticsError, RunError, OSError):
+    with _user_errors():
         db = ResultsDB.open_existing(workspace)
         for name in env or sorted({r["env"] for r in db.runs()}):
             done = export(db, out_dir, name, include_unfinished=not finished_only)
@@ -577,86 +537,25 @@ def plot(
     """Learning curves (mean and 95% bootstrap CI over seeds; every seed in ENV_seeds.png) and tables of
     returns and of each algorithm against --reference, per env; from results.db or from the CSVs
     `bsn results export` writes."""
-    from bsn.storage.run_dir import RunError
-    from bsn.study import diagnostics as tactic_diagnostics
-    from bsn.study.evaluations import EvaluationsError, find, read_runs, runs_from_db, runs_path
-    from bsn.study.report import load_csv, load_curves
-    from bsn.study.results import ResultsDB, ResultsError
+    from bsn.study import figures
+
+    def log(message: str) -> None:
+        out.print(message, markup=False, soft_wrap=True)
+
+    def warn(message: str) -> None:
+        err.print(message, markup=False, soft_wrap=True)
 
     reference = reference or ["sac"]
-    if run_dirs:
-        if not diagnostics:
-            raise _fail("run directories are drawn with --diagnostics")
-        with _user_errors(tactic_diagnostics.DiagnosticsError, RunError, OSError):
-            _draw_tactics_of(run_dirs, out_dir or workspace / "plots")
-        return
-    if csv or from_dir:
-        with _user_errors(EvaluationsError, OSError):
-            sources = [*(csv or []), *(find(from_dir) if from_dir else [])]
-            if not sources:
-                raise _fail(f"{from_dir}: no *_evaluations.csv here")
-            for path in sources:
-                curves = load_csv(path)
-                if not env or curves.env in env:
-                    ran = read_runs(runs_path(path.parent, curves.env))
-                    _draw_env(curves, out_dir or path.parent, reference, ran)
-                    _draw_committed_tactics(path.parent, curves.env, out_dir or path.parent, diagnostics)
-        return
-    with _user_errors(ResultsError, RunError, tactic_diagnostics.DiagnosticsError, OSError):
-        db = ResultsDB.open_existing(workspace)
-        target = out_dir or workspace / "plots"
-        for name in env or sorted({r["env"] for r in db.runs()}):
-            curves = load_curves(db, name, include_unfinished=not finished_only)
-            if not curves.steps:
-                err.print(f"{name}: no evaluations yet")
-                continue
-            _draw_env(curves, target, reference, runs_from_db(db, name))
-            found = [run.curves for run in tactic_diagnostics.workspace_runs(db, name)] if diagnostics else []
-            if diagnostics and not found:
-                err.print(f"{name}: no bsn run directory with per-tactic metrics here")
-            elif diagnostics:
-                out.print(f"wrote {tactic_diagnostics.plot_tactics(found, target / f'{name}_tactics.png', name)}")
-
-
-def _draw_committed_tactics(folder: Path, env: str, target: Path, asked: bool) -> None:
-    """ENV_tactics.png from FOLDER/ENV_tactics.csv, where `bsn results export` wrote one: each
-    algorithm's tactics averaged over its seeds."""
-    from bsn.study import diagnostics as tactic_diagnostics
-
-    path = tactic_diagnostics.csv_path(folder, env)
-    if not path.exists():
-        if asked:
-            err.print(f"{env}: no {path.name} in {folder} (bsn results export writes it from a workspace)")
-        return
-    curves = tactic_diagnostics.by_algorithm(tactic_diagnostics.read(path))
-    if not curves:
-        err.print(f"{path}: no rows, so no {env}_tactics.png")
-        return
-    title = f"{env}: per-tactic entropy and temperature, mean over seeds"
-    out.print(f"wrote {tactic_diagnostics.plot_tactics(curves, target / f'{env}_tactics.png', title)}")
-
-
-def _draw_tactics_of(run_dirs: list[Path], target: Path) -> None:
-    """ENV_tactics.png per env of the runs given."""
-    from bsn.study import diagnostics as tactic_diagnostics
-
-    for name, found in sorted(tactic_diagnostics.by_env(run_dirs).items()):
-        out.print(f"wrote {tactic_diagnostics.plot_tactics(found, target / f'{name}_tactics.png', name)}")
-
-
-def _draw_env(curves, target: Path, references: list[str], runs=()) -> None:
-    from bsn.study.report import draw as draw_report
-    from bsn.study.report import parse_reference
-
-    written, text = draw_report(curves, target, references, runs)
-    out.print(text, markup=False)
-    for label, rows in map(parse_reference, references):
-        if label not in curves.steps:
-            err.print(f"{curves.env}: no algorithm labelled {label!r}, so no comparison table (--reference LABEL)")
-        for row in rows or []:
-            if row not in curves.steps:
-                err.print(f"{curves.env}: no algorithm labelled {row!r} to compare with {label}")
-    out.print("wrote " + ", ".join(str(p) for p in written))
+    target = out_dir or workspace / "plots"
+    with _user_errors():
+        if run_dirs:
+            if not diagnostics:
+                raise _fail("run directories are drawn with --diagnostics")
+            figures.from_run_dirs(run_dirs, target, log)
+        elif csv or from_dir:
+            figures.from_csvs(csv or [], from_dir, env or [], out_dir, reference, diagnostics, log, warn)
+        else:
+            figures.from_workspace(workspace, env or [], target, reference, finished_only, diagnostics, log, warn)
 
 
 @app.command()
@@ -669,7 +568,7 @@ def demo(
     """The default job: validate the shipped specs, draw the paper's BSNs, train hopper_3p briefly."""
     from bsn.quickstart import SPECS_DIR, run_demo
 
-    with _user_errors(OSError):
+    with _user_errors():
         run_demo(out_dir, log=out.print, specs_dir=specs_dir or SPECS_DIR, train_steps=train_steps, progress=progress)
 
 

@@ -105,50 +105,6 @@ def test_train_rejects_an_mjcf_robot_clearly(write_spec):
     assert result.exit_code == 1 and "training needs a reward: give the robot a task" in result.stderr
 
 
-def test_only_the_first_sigterm_interrupts_so_the_second_cannot_cut_the_stop_short():
-    """`timeout` signals the command and then its process group: two SIGTERMs, one after the other."""
-    import os
-    import signal
-    import time
-
-    import pytest
-
-    from bsn_cli.main import _stop_on_sigterm
-
-    before = signal.getsignal(signal.SIGTERM)
-    with _stop_on_sigterm():
-        with pytest.raises(KeyboardInterrupt):
-            os.kill(os.getpid(), signal.SIGTERM)
-            time.sleep(0.1)  # the handler runs here, inside the raises block
-        try:  # while the stop's checkpoint is being written: ignored
-            os.kill(os.getpid(), signal.SIGTERM)
-            time.sleep(0.1)
-        except KeyboardInterrupt:
-            pytest.fail("a second SIGTERM interrupted the stop")
-    assert signal.getsignal(signal.SIGTERM) is before
-
-
-def test_a_sigterm_whose_keyboard_interrupt_is_swallowed_still_asks_the_run_to_stop():
-    """Library code with a bare `except:` can eat the KeyboardInterrupt (a study run once trained on
-    after its SIGTERM); the trainer's `should_stop` reads what the handler recorded."""
-    import os
-    import signal
-    import time
-
-    from bsn_cli.main import _stop_on_sigterm
-
-    calls = []
-    with _stop_on_sigterm(on_first=lambda: calls.append("first"), on_exit=lambda: calls.append("exit")) as received:
-        assert not received
-        try:
-            os.kill(os.getpid(), signal.SIGTERM)
-            time.sleep(0.1)
-        except KeyboardInterrupt:  # swallowed, as a bare except would
-            pass
-        assert received == [signal.SIGTERM] and calls == ["first"]
-    assert calls == ["first", "exit"]
-
-
 def test_sigterm_stops_bsn_train_with_a_checkpoint_to_resume(write_spec, tmp_path):
     """`timeout` or a batch scheduler ends `bsn train` with SIGTERM: it stops as Ctrl-C does."""
     import os

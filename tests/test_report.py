@@ -556,3 +556,31 @@ def test_finished_only_export_leaves_running_runs_out_of_both_files(tmp_path):
     assert result.exit_code == 0, result.output
     assert {r.seed for r in evaluations.read(tmp_path / "d" / "E_evaluations.csv")} == {0}
     assert [(r.seed, r.status) for r in evaluations.read_runs(tmp_path / "d" / "E_runs.csv")] == [(0, "finished")]
+
+
+def test_figures_draw_a_workspace_and_its_csvs_and_report_through_log_and_warn(tmp_path):
+    """The plotting behind `bsn plot`, without Typer: what it wrote goes to `log`, a reference that
+    names no algorithm and an env with nothing to draw to `warn`."""
+    from bsn.study import figures
+    from bsn.study.evaluations import EvaluationsError, export, export_runs
+
+    ws = tmp_path / "ws"
+    _store(ws / "results.db", _study())
+    logged, warned = [], []
+    figures.from_workspace(ws, [], ws / "plots", ["sac", "x"], False, True, logged.append, warned.append)
+    assert logged[0].startswith("| E |") and "| E against sac (3 seeds) |" in logged[0]
+    assert logged[1] == "wrote " + ", ".join(str(ws / "plots" / n) for n in ("E.png", "E.svg", "E_seeds.png", "E.md"))
+    assert warned == [
+        "E: no algorithm labelled 'x', so no comparison table (--reference LABEL)",
+        "E: no bsn run directory with per-tactic metrics here",
+    ]
+    export(ResultsDB(ws / "results.db"), tmp_path / "docs", "E")
+    export_runs(ResultsDB(ws / "results.db"), tmp_path / "docs", "E")
+    logged.clear(), warned.clear()
+    figures.from_csvs([], tmp_path / "docs", ["other"], None, ["sac"], True, logged.append, warned.append)
+    assert logged == [] and warned == []  # only the envs asked for
+    figures.from_csvs([], tmp_path / "docs", [], None, ["sac"], True, logged.append, warned.append)
+    assert (tmp_path / "docs" / "E.md").read_text() == (ws / "plots" / "E.md").read_text()
+    assert warned == [f"E: no E_tactics.csv in {tmp_path / 'docs'} (bsn results export writes it from a workspace)"]
+    with pytest.raises(EvaluationsError, match="no \\*_evaluations.csv here"):
+        figures.from_csvs([], tmp_path / "ws", [], None, ["sac"], False, logged.append, warned.append)

@@ -128,7 +128,9 @@ class ResultsDB:
             )
             return int(conn.execute("SELECT id FROM runs WHERE key = ?", (key,)).fetchone()[0])
 
-    def set_status(self, run_id: int, status: RunStatus, *, wall_s: float | None = None, message: str | None = None) -> None:
+    def set_status(
+        self, run_id: int, status: RunStatus, *, wall_s: float | None = None, message: str | None = None
+    ) -> None:
         """`wall_s` is this session's time on the run: it adds to what earlier sessions spent."""
         with self._transaction() as conn:
             conn.execute(
