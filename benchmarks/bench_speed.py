@@ -38,7 +38,7 @@ from bsn import machine
 from bsn.training import runtime
 from bsn.training.agent import BSACAgent
 from bsn.training.buffer import ReplayBuffer
-from bsn.training.trainer import Trainer
+from bsn.training.trainer import Trainer, resolve_runtime
 
 SPECS = Path(__file__).resolve().parent.parent / "specs"
 RUN_STEPS = 100_000  # the run the "defaults" rows stand for
@@ -55,7 +55,8 @@ class BsnRunner:
         spec = bsn.spec.apply_overrides(spec, overrides)
         assert spec.train.random_steps == spec.train.learning_starts == WARMUP
         run_dir = tmp / label.replace(" ", "_").replace(",", "")
-        self.trainer = Trainer(spec, run_dir, seed=0, total_steps=RUN_STEPS, threads=None, progress=False)
+        runtime = resolve_runtime(spec.train, RUN_STEPS, 0, threads=None, log=lambda *_: None)
+        self.trainer = Trainer(spec, run_dir, seed=0, total_steps=RUN_STEPS, progress=False, runtime=runtime)
         self.runtime = self.trainer.runtime
         start = time.perf_counter()
         self.run(WARMUP - 1)  # random actions fill the buffer; the next step is the first with an update

@@ -19,7 +19,7 @@ from pathlib import Path
 import torch
 
 import bsn
-from bsn.training.trainer import Trainer
+from bsn.training.trainer import Trainer, resolve_runtime
 
 SPECS = Path(__file__).resolve().parent.parent / "specs"
 # (spec, trunk override) of issue 14's blocks: Walker2d, the Hopper ablations, Humanoid
@@ -45,7 +45,8 @@ def time_bsn(path: Path, run_steps: int, timed: int, tmp: Path, trunk: str | Non
     name = spec.name
     if trunk:
         spec.policy.trunk, name = trunk, f"{name} (trunk {trunk})"
-    trainer = Trainer(spec, tmp / name.replace(" ", "_"), 0, run_steps, threads=1, progress=False)
+    runtime = resolve_runtime(spec.train, run_steps, 0, threads=1, log=lambda *_: None)
+    trainer = Trainer(spec, tmp / name.replace(" ", "_"), 0, run_steps, progress=False, runtime=runtime)
     warm = max(spec.train.learning_starts, spec.train.batch_size)
     start = time.perf_counter()
     trainer.advance(warm)  # random steps and the first update (the compilation, when compiled)

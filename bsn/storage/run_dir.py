@@ -73,6 +73,15 @@ class RunDir:
             raise RunError(f"{self.config_file}: not a run's config (a JSON object)")
         return config
 
+    def create(self, spec_text: str | None, config: dict) -> None:
+        """A new run's files besides its logs: the spec as written (when it came from a file),
+        config.json and versions.json (the packages and the source commit it ran with)."""
+        self.path.mkdir(parents=True, exist_ok=True)
+        if spec_text is not None:
+            self.spec_yaml.write_text(spec_text)
+        self.write_config(config)
+        write_json(self.versions_file, package_versions())
+
     def write_config(self, config: dict) -> None:
         write_json(self.config_file, config)
 

@@ -23,9 +23,9 @@ from bsn import machine
 from bsn.errors import BsnError
 from bsn.graph.resolve import resolve
 from bsn.spec.models import Spec, load_spec
-from bsn.spec.overrides import OverrideError, apply_overrides
+from bsn.spec.overrides import OverrideError, apply_overrides, parse_overrides
 from bsn.storage import checkpoint
-from bsn.storage.run_dir import CsvLog, RunDir, RunError, package_versions, write_json
+from bsn.storage.run_dir import CsvLog, RunDir, RunError
 from bsn.training import envs
 from bsn.training import runtime as runtimes
 from bsn.training.agent import BSACAgent
@@ -52,30 +52,32 @@ class TrainResult:
 
 
 class Trainer:
+    """One run's loop. `runtime` is resolved once, by `train` or `resume` (or `resolve_runtime`), which
+    also own what the run's folder holds besides the logs and checkpoints the loop writes.
+    `on_eval(record)` after every evaluation, `should_stop()` before every step: see `train`."""
+
     def __init__(
         self,
         spec: Spec,
         run_dir: Path,
         seed: int,
         total_steps: int,
-        threads: int | None,
         progress: bool,
-        spec_text: str | None = None,
-        runtime: runtimes.Runtime | None = None,
+        runtime: runtimes.Runtime,
         min_buffer_capacity: int = 0,
+        on_eval: Callable[[dict], None] | None = None,
+        should_stop: Callable[[], bool] | None = None,
     ):
         self.spec, self.cfg = spec, spec.train
         self.run_dir, self.seed, self.total_steps = Path(run_dir), seed, total_steps
         self.progress = progress
-        if threads:
-            torch.set_num_threads(threads)
         self.graph = resolve(spec)
         self.env = envs.make_training_env(spec)
         self.eval_env = envs.make_training_env(spec)
         obs_dim = self.env.observation_space.shape[0]
         if self.graph.action_dim != self.env.action_space.shape[0]:
             raise TrainingError("the spec's actuators do not match the env's action space")
-        self.runtime = runtime or runtimes.for_config(self.cfg, planned_updates(self.cfg, total_steps))
+        self.runtime = runtime
         self.device = self.runtime.torch_device
         torch.manual_seed(seed)
         self.agent = BSACAgent(self.graph, obs_dim, spec.policy, self.cfg, self.runtime)
@@ -94,16 +96,14 @@ class Trainer:
         self.run_dir.mkdir(parents=True, exist_ok=True)
         self.files = RunDir(self.run_dir)
         self.ckpt_dir = self.files.checkpoint_dir
-        if spec_text is not None:
-            (self.run_dir / "spec.yaml").write_text(spec_text)
         self.metrics = CsvLog(self.files.metrics_file)
         self.eval_log = CsvLog(self.files.evaluations_file)
         self._tb = None
         self._tb_purge_step: int | None = None  # a resumed run drops the events logged after its checkpoint
-        self.on_eval: Callable[[dict], None] | None = None  # e.g. bsn compare's results store
+        self.on_eval = on_eval  # e.g. bsn compare's results store
         # asked before every step; True stops the run as Ctrl-C does (a stop signal whose
         # KeyboardInterrupt landed somewhere that swallowed it, e.g. inside torch's compiler)
-        self.should_stop: Callable[[], bool] | None = None
+        self.should_stop = should_stop
 
     # -- the loop ----------------------------------------------------------------
     def run(self, log: Callable[[str], None] = print) -> TrainResult:
@@ -137,7 +137,7 @@ class Trainer:
                         )
                     step = self.step
                     self.wall_time = time.perf_counter() - started
-                    if step % self.cfg.log_every == 0 or step == self.total_steps:
+                    if self._log_due():
                         self._log(metrics)
                     if self._evaluation_due():
                         self._evaluate()
@@ -199,7 +199,7 @@ class Trainer:
             return {}
         metrics: dict[str, float] = {}
         for k in range(cfg.utd_ratio):
-            want = (self.step % cfg.log_every == 0 or self.step == self.total_steps) and k == cfg.utd_ratio - 1
+            want = self._log_due() and k == cfg.utd_ratio - 1
             check, metrics = self.agent.update(self.buffer.sample(cfg.batch_size), want_metrics=want)
             self.updates += 1
             if not torch.isfinite(check):
@@ -243,6 +243,9 @@ class Trainer:
         names = self.agent.metric_names()
         return ["step", "episodes", "updates", "charts/episode_return", *names, "time/wall_s", "time/steps_per_s"]
 
+    def _log_due(self) -> bool:
+        return self.step % self.cfg.log_every == 0 or self.step == self.total_steps
+
     def _evaluation_due(self) -> bool:
         return self.step % self.cfg.eval_every == 0 or self.step == self.total_steps
 
@@ -274,7 +277,7 @@ class Trainer:
         if self._tb is None:
             from torch.utils.tensorboard import SummaryWriter
 
-            self._tb = SummaryWriter(str(self.run_dir / "tb"), purge_step=self._tb_purge_step)
+            self._tb = SummaryWriter(str(self.files.tensorboard_dir), purge_step=self._tb_purge_step)
         return self._tb
 
     def _finish(self) -> None:
@@ -379,11 +382,9 @@ def train(
         extra["total_steps"] = steps
     if device is not None:
         extra["device"] = device
-    try:
-        if isinstance(overrides, list):
-            spec = apply_overrides(spec, overrides)
-            overrides = None
-        spec = apply_overrides(spec, {**(overrides or {}), **extra})
+    try:  # the options given as arguments win over the same fields in `overrides`
+        changes = parse_overrides(overrides) if isinstance(overrides, list) else dict(overrides or {})
+        spec = apply_overrides(spec, {**changes, **extra})
     except OverrideError as exc:
         raise TrainingError(str(exc)) from None
     run_dir = Path(run_dir) if run_dir is not None else _default_run_dir(spec, seed)
@@ -404,10 +405,12 @@ def train(
         threads, why = machine.threads_per_worker(1)
         if threads < machine.usable_cores():
             log(f"threads: {why} (threads= to choose)")
-    runtime = _resolve_runtime(spec.train, spec.train.total_steps, 0, threads, log)
-    trainer = Trainer(spec, run_dir, seed, spec.train.total_steps, threads, progress, spec_text, runtime)
-    trainer.on_eval, trainer.should_stop = on_eval, should_stop
-    trainer.files.write_config(
+    runtime = resolve_runtime(spec.train, spec.train.total_steps, 0, threads, log)
+    trainer = Trainer(
+        spec, run_dir, seed, spec.train.total_steps, progress, runtime, on_eval=on_eval, should_stop=should_stop
+    )
+    trainer.files.create(
+        spec_text,
         {
             "spec": spec.model_dump(mode="json"),
             "spec_dir": str(spec.base_dir),
@@ -419,7 +422,6 @@ def train(
             "runtime_history": [{"from_step": 0, **runtime.as_dict()}],
         },
     )
-    write_json(trainer.files.versions_file, package_versions())
     log(f"training {spec.name} (seed {seed}) for {spec.train.total_steps} steps -> {run_dir}")
     return trainer.run(log)
 
@@ -431,8 +433,9 @@ def planned_updates(cfg, total_steps: int, from_step: int = 0) -> int:
     return max(0, total_steps - first + 1) * cfg.utd_ratio
 
 
-def _resolve_runtime(cfg, total_steps: int, from_step: int, threads: int | None, log) -> runtimes.Runtime:
-    """The run's Runtime, with one line for each choice `auto` made and a warning for emulated bf16."""
+def resolve_runtime(cfg, total_steps: int, from_step: int, threads: int | None, log=print) -> runtimes.Runtime:
+    """The run's Runtime, with one line for each choice `auto` made and a warning for emulated bf16;
+    sets torch's thread count to `threads` (None: leaves it)."""
     if threads:
         torch.set_num_threads(threads)
     try:
@@ -493,19 +496,25 @@ def resume(
             spec = apply_overrides(spec, {"device": device})
     except OverrideError as exc:
         raise TrainingError(str(exc)) from None
-    threads = config.get("threads")
-    runtime = _resolve_runtime(spec.train, total, at, threads, log)
+    runtime = resolve_runtime(spec.train, total, at, config.get("threads"), log)
     stored = int(state["buffer"].get("size", 0))
     trainer = Trainer(
-        spec, run_dir, int(config["seed"]), total, threads, progress, runtime=runtime, min_buffer_capacity=stored
+        spec,
+        run_dir,
+        int(config["seed"]),
+        total,
+        progress,
+        runtime,
+        min_buffer_capacity=stored,
+        on_eval=on_eval,
+        should_stop=should_stop,
     )
-    trainer.on_eval, trainer.should_stop = on_eval, should_stop
     try:
         trainer.load_checkpoint(state)
     except (RuntimeError, KeyError, ValueError) as exc:  # e.g. a checkpoint of other network sizes
         raise TrainingError(f"{found[-1]} does not fit this run's spec: {str(exc).splitlines()[0]}") from None
     config["runtime"] = runtime.as_dict()
     config.setdefault("runtime_history", []).append({"from_step": at, **runtime.as_dict()})
-    RunDir(run_dir).write_config(config)
+    trainer.files.write_config(config)
     log(f"resuming {spec.name} at step {trainer.step} of {total} -> {run_dir}")
     return trainer.run(log)
