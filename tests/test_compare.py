@@ -50,11 +50,11 @@ def test_compare_runs_skips_and_resumes(write_spec, tmp_path, monkeypatch):
             raise KeyboardInterrupt
         original(self)
 
-    import bsn.study.compare as compare_module
+    import bsn.study.job_runner as job_runner
 
     def ran_on(commit: str, cpu: str) -> None:  # the checkout and the machine a segment runs on
-        monkeypatch.setattr(compare_module, "package_versions", lambda: {"commit": commit})
-        monkeypatch.setattr(compare_module, "cpu_model", lambda: cpu)
+        monkeypatch.setattr(job_runner, "package_versions", lambda: {"commit": commit})
+        monkeypatch.setattr(job_runner, "cpu_model", lambda: cpu)
 
     monkeypatch.setattr(Trainer, "_env_step", interrupt)
     ran_on("aaaaaaa", "CPU A")
@@ -97,7 +97,7 @@ def test_compare_runs_skips_and_resumes(write_spec, tmp_path, monkeypatch):
 
 
 def test_a_resumed_runs_record_keeps_its_segments_in_order():
-    from bsn.study.compare import _with_earlier_segments as joined
+    from bsn.study.job_runner import _with_earlier_segments as joined
 
     now = {"commit": "aaaaaaa", "cpu": "CPU A", "torch": "2.13.0"}
     assert joined(now, {"commit": "aaaaaaa", "cpu": "CPU A"}) == now  # resumed where it ran: no repeat
@@ -157,10 +157,10 @@ def test_runs_get_the_cores_other_processes_leave_free_unless_told(write_spec, t
     planned = []
 
     def record(jobs, workers, *args):
-        planned.append([job["threads"] for job in jobs])
-        return [{"key": job["label"], "status": "finished"} for job in jobs]
+        planned.append([job.threads for job in jobs])
+        return [{"key": job.label, "status": "finished"} for job in jobs]
 
-    monkeypatch.setattr(compare_module, "_run_jobs", record)
+    monkeypatch.setattr(compare_module, "run_jobs", record)
     monkeypatch.setattr(machine, "usable_cores", lambda: 4)
     monkeypatch.setattr(machine, "busy_cores", lambda: 2.1)  # another study holds two of the four cores
     spec = write_spec(TINY)
@@ -232,7 +232,7 @@ def test_a_worker_stopped_by_the_sweep_keeps_saving_when_the_sweep_signal_arrive
     import torch
 
     import bsn.storage.checkpoint as checkpoint
-    import bsn.study.compare as compare_module
+    from bsn.study import job_runner, jobs, stopping
 
     class StopAfter:  # the sweep's flag, 1 once the run has asked this many times (once a step)
         def __init__(self, asks: int):
@@ -252,16 +252,16 @@ def test_a_worker_stopped_by_the_sweep_keeps_saving_when_the_sweep_signal_arrive
         return save(state, path)
 
     monkeypatch.setattr(checkpoint, "save_atomic", save_while_signalled)
-    monkeypatch.setattr(compare_module, "_stopping", False)
-    monkeypatch.setattr(compare_module, "_stop_flag", None)  # _worker_init sets both: undo it for the tests after
+    monkeypatch.setattr(stopping, "_stopping", False)
+    monkeypatch.setattr(stopping, "_stop_flag", None)  # worker_init sets both: undo it for the tests after
     handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
     threads = torch.get_num_threads()  # the job sets its own
     try:
-        compare_module._worker_init(StopAfter(150))
+        stopping.worker_init(StopAfter(150))
         spec = write_spec(TINY.replace("checkpoint_every: 100", "checkpoint_every: 40000"))  # one save: the stop's
-        (job,) = compare_module.plan("Hopper-v5", parse_algos(f"bsac:{spec}"), [0], 1000, 500, 1, tmp_path / "ws", 1)
+        (job,) = jobs.plan("Hopper-v5", parse_algos(f"bsac:{spec}"), [0], 1000, 500, 1, tmp_path / "ws", 1)
         try:
-            outcome = compare_module.run_job(job)
+            outcome = job_runner.run_job(job)
         except KeyboardInterrupt:  # caught here: pytest would take it for a Ctrl-C and stop the suite
             pytest.fail("the sweep's signal cut the stop's checkpoint short")
     finally:
@@ -272,7 +272,7 @@ def test_a_worker_stopped_by_the_sweep_keeps_saving_when_the_sweep_signal_arrive
     from bsn.storage.checkpoint import step_of
 
     # asked once by run_job, then before every step: the 151st ask, True, comes at step 149
-    (saved,) = RunDir(job["run_dir"]).checkpoints()
+    (saved,) = RunDir(job.run_dir).checkpoints()
     assert saved_steps == [149] and step_of(saved) == 149  # the stop's save, and only it, made whole
     assert ResultsDB(tmp_path / "ws" / "results.db").runs()[0]["status"] == "interrupted"
 
@@ -285,7 +285,7 @@ def test_what_makes_two_runs_the_same_run(write_spec, tmp_path):
 
     def hashes(**kwargs):
         args = dict(eval_every=100, eval_episodes=1, workspace=tmp_path, threads=1) | kwargs
-        return [job["spec_hash"] for job in plan("Hopper-v5", algos, [0], 200, **args)]
+        return [job.spec_hash for job in plan("Hopper-v5", algos, [0], 200, **args)]
 
     first = hashes()
     assert all(len(h) == 12 for h in first) and first[0] != first[1]
@@ -293,7 +293,7 @@ def test_what_makes_two_runs_the_same_run(write_spec, tmp_path):
     assert hashes(precision="bfloat16")[0] != first[0] and hashes(precision="bfloat16")[1] == first[1]
     assert all(a != b for a, b in zip(hashes(eval_episodes=2), first, strict=True))  # SB3 runs too
     changed = write_spec(TINY.replace("batch_size: 32", "batch_size: 16"), "changed.yaml")
-    assert plan("Hopper-v5", parse_algos(f"bsac:{changed}"), [0], 200, 100, 1, tmp_path, 1)[0]["spec_hash"] != first[0]
+    assert plan("Hopper-v5", parse_algos(f"bsac:{changed}"), [0], 200, 100, 1, tmp_path, 1)[0].spec_hash != first[0]
 
 
 def test_an_unfinished_run_of_a_changed_spec_starts_again(write_spec, tmp_path, monkeypatch):
