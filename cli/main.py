@@ -53,6 +53,17 @@ def _user_errors():
         raise _fail(str(exc)) from None
 
 
+def _print_or_write(text: str, output: Path | None) -> None:
+    """`text` to stdout, or into the file `output`."""
+    if output is None:
+        typer.echo(text, nl=False)
+        return
+    try:
+        output.write_text(text)
+    except OSError as exc:
+        raise _fail(f"cannot write {output}: {exc.strerror}") from None
+
+
 def _headless_gl() -> None:
     """Offscreen rendering through EGL unless the user chose a GL; must precede MuJoCo's GL import."""
     import os
@@ -160,13 +171,8 @@ def suggest(
         )
     except (RobotModelError, SuggestError) as exc:
         raise _fail(str(exc)) from None
-    if output is None:
-        typer.echo(text, nl=False)
-    else:
-        try:
-            output.write_text(text)
-        except OSError as exc:
-            raise _fail(f"cannot write {output}: {exc.strerror}") from None
+    _print_or_write(text, output)
+    if output is not None:
         err.print(f"wrote {output}")
 
 
@@ -176,13 +182,7 @@ def schema(
 ) -> None:
     """Print the JSON Schema of the spec language (for editors)."""
     text = json.dumps(bsn.spec.models.json_schema(), indent=2) + "\n"
-    if output is None:
-        typer.echo(text, nl=False)
-    else:
-        try:
-            output.write_text(text)
-        except OSError as exc:
-            raise _fail(f"cannot write {output}: {exc.strerror}") from None
+    _print_or_write(text, output)
 
 
 @app.command()
