@@ -257,13 +257,13 @@ def test_compiled_and_eager_runs_resume_each_other():
             assert sa["step"].item() == sb["step"].item() == 4.0
             torch.testing.assert_close(sa["exp_avg"], sb["exp_avg"], rtol=1e-4, atol=1e-7)
             torch.testing.assert_close(sa["exp_avg_sq"], sb["exp_avg_sq"], rtol=1e-4, atol=1e-9)
-    assert compiled.compile_error is None and from_eager.compile_error is None and from_eager._compiled
+    assert compiled.compile_error is None and from_eager.compile_error is None and from_eager.compiled_once
 
 
 def test_a_failed_compilation_falls_back_to_the_eager_update(monkeypatch):
-    from bsn.training import agent
+    from bsn.training import update
 
-    monkeypatch.setattr(agent, "compiled", broken_toolchain)  # where the agent looks it up
+    monkeypatch.setattr(update, "compiled", broken_toolchain)
     eager, compiled = make_agent("hopper_3p"), make_agent("hopper_3p", compile=True)
     compiled.load_state_dict(eager.state_dict())
     for batch in batches(2):
@@ -279,12 +279,12 @@ def test_a_graph_break_is_an_error_not_a_fallback(monkeypatch):
     """Only a failing compiler backend falls back; anything else dynamo raises is a bsn bug."""
     from torch._dynamo.exc import Unsupported
 
-    from bsn.training import agent
+    from bsn.training import update
 
     def graph_break(*args):
         raise Unsupported("a graph break in the update")
 
-    monkeypatch.setattr(agent, "compiled", lambda device="cpu": graph_break)
+    monkeypatch.setattr(update, "compiled", lambda device="cpu": graph_break)
     with pytest.raises(Unsupported):
         make_agent("hopper_3p", compile=True).update(batches(1)[0])
 
@@ -292,7 +292,7 @@ def test_a_graph_break_is_an_error_not_a_fallback(monkeypatch):
 def test_fused_adam_step_equals_torch_adam_and_survives_a_reload():
     """bsn's eager step (torch's fused kernel on lists read from the optimiser) is torch.optim.Adam.step()."""
     fast, ref = make_agent("walker2d_5p", alpha_lr=1e-2), make_agent("walker2d_5p", alpha_lr=1e-2)
-    ref._eager_optimizers._step = lambda opt: opt.step()  # torch's own path
+    ref.eager_optimizers._step = lambda opt: opt.step()  # torch's own path
     data = batches(4, action_dim=6)
     for i, batch in enumerate(data):
         if i == 2:  # a checkpoint round trip swaps the optimiser state tensors the cached lists point at

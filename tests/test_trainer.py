@@ -219,9 +219,9 @@ def test_a_second_stop_during_the_checkpoint_save_saves_it_again(write_spec, tmp
 
 
 def test_a_failed_compilation_is_reported_and_training_goes_on_eagerly(write_spec, tmp_path, monkeypatch):
-    from bsn.training import agent
+    from bsn.training import update
 
-    monkeypatch.setattr(agent, "compiled", broken_toolchain)
+    monkeypatch.setattr(update, "compiled", broken_toolchain)
     messages = []
     fallback = run_tiny(write_spec, tmp_path, "fallback", overrides=["train.compile=true"], log=messages.append)
     eager = run_tiny(write_spec, tmp_path, "eager")

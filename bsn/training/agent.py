@@ -18,9 +18,8 @@ from bsn.policy.critics import QEnsemble, RenormQEnsemble, ValueNet
 from bsn.policy.networks import EnsembleMLP
 from bsn.spec.models import PolicySettings, TrainConfig
 from bsn.training import runtime as runtimes
-from bsn.training.adam import adam_lists
 from bsn.training.buffer import Batch
-from bsn.training.update import EagerOptimizers, UpdateResult, actor_critic_update, compiled, metric_names, metrics
+from bsn.training.update import EagerOptimizers, UpdateResult, metric_names, metrics, run_update
 
 # What an update reports of its actor and temperature step.
 ACTOR_FIELDS = ("actor_loss", "temperature_loss", "log_prob", "node_log_prob")
@@ -91,10 +90,10 @@ class BSACAgent(nn.Module):
         # result, which the metrics of an update without one report.
         self.updates = 0
         self._last_actor_step: dict[str, torch.Tensor] | None = None
-        self._eager_optimizers = EagerOptimizers(self)
+        self.eager_optimizers = EagerOptimizers(self)
         # set when torch.compile failed at the first update (the update then runs eagerly)
         self.compile_error: str | None = None
-        self._compiled = False
+        self.compiled_once = False  # the compiled update has run: a later compiler error is a real one
         if self.runtime.precision == "bfloat16":
             for module in self.modules():
                 if isinstance(module, (EnsembleMLP, RenormQEnsemble)):
@@ -108,32 +107,6 @@ class BSACAgent(nn.Module):
     def device(self) -> torch.device:
         return self.log_alpha.device
 
-    def _compiled_update(self, batch: Batch, alpha: torch.Tensor, actor_due: bool) -> UpdateResult | None:
-        """The update as one compiled graph, or None when the compiler failed (then: eager from now on)."""
-        critic_groups, actor_groups = adam_lists(self.critic_opt), adam_lists(self.actor_opt)
-        device = self.runtime.device
-        if device == "cuda":  # CUDA graphs: the optimiser state is updated in place at fixed addresses
-            for group in critic_groups + actor_groups:
-                for t in (*group.exp_avgs, *group.exp_avg_sqs, *group.steps):
-                    torch._dynamo.mark_static_address(t)
-            torch.compiler.cudagraph_mark_step_begin()
-        try:
-            # Gradients come from torch.func inside; outside, no_grad makes it an inference graph
-            # (no autograd graph around it, nothing saved for a backward that never runs).
-            with torch.no_grad():
-                result, _ = compiled(device)(self, batch, alpha, critic_groups, actor_groups, actor_due)
-        except torch._dynamo.exc.BackendCompilerFailed as err:  # e.g. no C++ compiler: train on eagerly
-            if self._compiled:
-                raise  # it compiled and ran before: a real error, not a missing toolchain
-            # Raised while compiling, before the graph ran: nothing has been updated yet. Graph
-            # breaks and other dynamo errors are bsn bugs and propagate.
-            cause = getattr(err, "inner_exception", None) or err
-            text = str(cause).strip()
-            self.compile_error = f"{type(cause).__name__}: {text.splitlines()[0] if text else ''}"
-            return None
-        self._compiled = True
-        return result
-
     def update(self, batch: Batch, want_metrics: bool = False) -> tuple[torch.Tensor, dict[str, float]]:
         """One gradient step on the critics, and on the actor and temperature when the policy delay says
         so. Returns (a scalar that is finite only if every loss is, the named metrics when `want_metrics`;
@@ -141,11 +114,7 @@ class BSACAgent(nn.Module):
         alpha = self.alpha
         self.updates += 1
         actor_due = self.updates % self.cfg.policy_delay == 0
-        result = None
-        if self.runtime.compile and self.compile_error is None:
-            result = self._compiled_update(batch, alpha, actor_due)
-        if result is None:
-            result = actor_critic_update(self, batch, alpha, self._eager_optimizers, actor_due)
+        result = run_update(self, batch, alpha, actor_due)
         losses_sum = result.losses_sum()
         if actor_due and self.cfg.policy_delay > 1:  # detached: copies and checkpoints hold no autograd graph
             self._last_actor_step = {name: getattr(result, name).detach() for name in ACTOR_FIELDS}

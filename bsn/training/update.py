@@ -17,7 +17,8 @@ and the actor and temperature step (3, against the critics in evaluation mode) o
 How a gradient step is taken is the only thing that differs between the two forms (the optimisers
 passed in): `EagerOptimizers` (backward() and torch's fused Adam kernel) and `FunctionalOptimizers`
 (torch.func gradients and the written-out Adam, so `torch.compile` captures the whole update as one
-graph, `compiled()`).
+graph, `compiled()`). `run_update` picks the form for an agent: compiled where its runtime says so
+and the compiler works, eager otherwise.
 """
 
 from __future__ import annotations
@@ -262,6 +263,44 @@ def functional_update(agent, batch, alpha: torch.Tensor, critic_groups, actor_gr
     optimizers = FunctionalOptimizers(agent, critic_groups, actor_groups)
     result = actor_critic_update(agent, batch, alpha, optimizers, actor_due)
     return result, optimizers.scalars
+
+
+def run_update(agent, batch, alpha: torch.Tensor, actor_due: bool) -> UpdateResult:
+    """One update of `agent`, compiled where its runtime says so and the compiler works (a compiler
+    that fails at the first update, e.g. no C++ toolchain, leaves the run eager from then on)."""
+    result = None
+    if agent.runtime.compile and agent.compile_error is None:
+        result = _compiled_update(agent, batch, alpha, actor_due)
+    if result is None:
+        result = actor_critic_update(agent, batch, alpha, agent.eager_optimizers, actor_due)
+    return result
+
+
+def _compiled_update(agent, batch, alpha: torch.Tensor, actor_due: bool) -> UpdateResult | None:
+    """The update as one compiled graph, or None when the compiler failed (then: eager from now on)."""
+    critic_groups, actor_groups = adam_lists(agent.critic_opt), adam_lists(agent.actor_opt)
+    device = agent.runtime.device
+    if device == "cuda":  # CUDA graphs: the optimiser state is updated in place at fixed addresses
+        for group in critic_groups + actor_groups:
+            for t in (*group.exp_avgs, *group.exp_avg_sqs, *group.steps):
+                torch._dynamo.mark_static_address(t)
+        torch.compiler.cudagraph_mark_step_begin()
+    try:
+        # Gradients come from torch.func inside; outside, no_grad makes it an inference graph
+        # (no autograd graph around it, nothing saved for a backward that never runs).
+        with torch.no_grad():
+            result, _ = compiled(device)(agent, batch, alpha, critic_groups, actor_groups, actor_due)
+    except torch._dynamo.exc.BackendCompilerFailed as err:  # e.g. no C++ compiler: train on eagerly
+        if agent.compiled_once:
+            raise  # it compiled and ran before: a real error, not a missing toolchain
+        # Raised while compiling, before the graph ran: nothing has been updated yet. Graph
+        # breaks and other dynamo errors are bsn bugs and propagate.
+        cause = getattr(err, "inner_exception", None) or err
+        text = str(cause).strip()
+        agent.compile_error = f"{type(cause).__name__}: {text.splitlines()[0] if text else ''}"
+        return None
+    agent.compiled_once = True
+    return result
 
 
 @functools.cache
