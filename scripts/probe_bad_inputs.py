@@ -212,25 +212,19 @@ CASES = [
     ),
     Case("runs", "train into the finished run", ["train", "run/spec.yaml", "--run-dir", "run"], needs_run=True),
     # Results files: refused naming file and line, nothing written.
-    Case(
-        "results files",
-        "conflicting duplicate rows",
-        ["plot", "--from", "res", "--env", "Hopper-v5", "--out-dir", "res"],
-        {"res/Hopper-v5_evaluations.csv": EVALS + "a,0,1000,5,0,5,abc\na,0,1000,6,0,6,abc\n"},
-        r"Hopper-v5_evaluations\.csv: line \d+",
-    ),
-    Case(
-        "results files",
-        "a NaN mean_return",
-        ["plot", "--from", "res", "--env", "Hopper-v5", "--out-dir", "res"],
-        {"res/Hopper-v5_evaluations.csv": EVALS + "a,0,1000,nan,0,nan,abc\n"},
-        r"Hopper-v5_evaluations\.csv: line \d+",
-    ),
-    Case(
-        "results files",
-        "a header-only CSV",
-        ["plot", "--from", "res", "--env", "Hopper-v5", "--out-dir", "res"],
-        {"res/Hopper-v5_evaluations.csv": EVALS},
+    *(
+        Case(
+            "results files",
+            name,
+            ["plot", "--from", "res", "--env", "Hopper-v5", "--out-dir", "res"],
+            {"res/Hopper-v5_evaluations.csv": EVALS + rows},
+            r"Hopper-v5_evaluations\.csv: line \d+" if rows else None,
+        )
+        for name, rows in [
+            ("conflicting duplicate rows", "a,0,1000,5,0,5,abc\na,0,1000,6,0,6,abc\n"),
+            ("a NaN mean_return", "a,0,1000,nan,0,nan,abc\n"),
+            ("a header-only CSV", ""),
+        ]
     ),
     Case(
         "results files",
