@@ -414,3 +414,9 @@ def test_more_threads_than_cores_warns(write_spec, tmp_path):
     )
     assert any(m.startswith(f"warning: {machine.usable_cores() + 1} threads on") for m in messages)
     torch.set_num_threads(1)
+
+
+def test_a_bad_override_is_refused_even_where_an_option_replaces_it(write_spec, tmp_path):
+    with pytest.raises(TrainingError, match=r"train.total_steps: Input should be greater than 0 \(got 0\)"):
+        train(write_spec(TINY, "tiny.yaml"), steps=110, overrides=["train.total_steps=0"], run_dir=tmp_path / "r")
+    assert not (tmp_path / "r").exists()

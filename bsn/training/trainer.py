@@ -384,6 +384,8 @@ def train(
         extra["device"] = device
     try:  # the options given as arguments win over the same fields in `overrides`
         changes = parse_overrides(overrides) if isinstance(overrides, list) else dict(overrides or {})
+        if set(changes) & set(extra):  # a bad value is refused even where an option replaces it
+            apply_overrides(spec, changes)
         spec = apply_overrides(spec, {**changes, **extra})
     except OverrideError as exc:
         raise TrainingError(str(exc)) from None
