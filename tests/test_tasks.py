@@ -624,3 +624,13 @@ def test_render_video_and_still(tmp_path):
     )
     assert video.returncode == 0, video.stderr
     assert (tmp_path / "q.png").stat().st_size > 10_000 and (tmp_path / "q.gif").stat().st_size > 1000
+
+
+def test_the_still_of_bsn_draw_render_shows_the_settled_standing_pose():
+    """`bsn draw --render` draws the model in the pose a fresh MjData has (qpos0, no keyframe here): the
+    standing pose the search settled on the floor, not the zero pose."""
+    built = build(QUADRUPED, WalkTask())
+    data = mujoco.MjData(built.model)
+    assert data.qpos == pytest.approx(built.start_qpos)
+    assert data.qpos[built.servo_qpos] == pytest.approx(built.default_pose, abs=0.05)  # held near its targets
+    assert data.qpos[2] - built.floor_z == pytest.approx(built.standing_height)
