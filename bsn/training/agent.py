@@ -1,8 +1,8 @@
 """BSACAgent: the networks, temperatures and optimisers of one run, and its update step.
 
-The update itself is written once, in bsn/training/update.py; the agent runs it eagerly or as one
-compiled graph (`train.compile`), on the device and in the precision its `Runtime` says
-(bsn/training/runtime.py). A one-tactic graph makes it exactly SAC.
+The update itself is written once, in bsn/training/update.py, which also runs it eagerly or as one
+compiled graph (`train.compile`, `run_update`); the agent holds what it reads and writes, on the device
+and in the precision its `Runtime` says (bsn/training/runtime.py). A one-tactic graph makes it exactly SAC.
 """
 
 from __future__ import annotations
