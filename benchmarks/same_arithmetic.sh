@@ -32,7 +32,8 @@ for row in rows:
 EOF
 }
 status=0
-for case in "specs/hopper_3p.yaml false" "specs/hopper_3p.yaml true" "specs/crossq/hopper_1p_crossq.yaml false"; do
+for case in "specs/hopper_3p.yaml false" "specs/hopper_3p.yaml true" "specs/crossq/hopper_1p_crossq.yaml false" \
+  "specs/crossq/hopper_1p_crossq.yaml true"; do
   set -- $case
   name=$(basename "$1" .yaml)-compile-$2
   run "$work/base" "base-$name" "$1" "$2"
