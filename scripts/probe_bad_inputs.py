@@ -114,6 +114,7 @@ CASES = [
             ("healthy_z negative", "healthy_z: [-1, -0.5]"),
             ("healthy_z a boolean", "healthy_z: [true, 2]"),
             ("action_scale 0", "action_scale: 0"),
+            ("timestep 1e-12", "timestep: 1e-12"),
             ("stiffness -5", "stiffness: -5"),
             ("actuation unknown", "actuation: velocity"),
             ("a task field that does not exist", "speed: 2"),
@@ -142,6 +143,17 @@ CASES = [
         {"joints.urdf": chain_urdf(["a", "b", "c"], [("j", "a", "b"), ("j", "b", "c")])},
     ),
     Case("robot files", "a file that does not exist", ["suggest", "missing.urdf"]),
+    Case(
+        "robot files",
+        "a 2,000-link chain with a cycle at its end",
+        ["suggest", "chain.urdf"],
+        {
+            "chain.urdf": chain_urdf(
+                [f"l{i}" for i in range(2000)],
+                [(f"j{i}", f"l{i}", f"l{i + 1}") for i in range(1999)] + [("back", "l1999", "l0")],
+            )
+        },
+    ),
     Case(
         "robot files",
         "an MJCF that does not compile",
@@ -198,10 +210,18 @@ CASES = [
     Case("options", "compare --algos ''", ["compare", "--env", "Hopper-v5", "--algos", ""]),
     Case("options", "compare --algos of an unknown baseline", ["compare", "--env", "Hopper-v5", "--algos", "sb3-ppo2"]),
     Case("options", "codegen --obs-dim 0", ["codegen", "spec.yaml", "--obs-dim", "0"], {"spec.yaml": hopper()}),
+    Case("options", "codegen --obs-dim -3", ["codegen", "spec.yaml", "--obs-dim", "-3"], {"spec.yaml": hopper()}),
+    Case(
+        "options",
+        "compare of a URDF spec",
+        ["compare", "--env", "Hopper-v5", "--algos", "q:spec.yaml"],
+        {"spec.yaml": walk_spec("forward_weight: 1")},
+    ),
     Case("options", "schema -o into a missing folder", ["schema", "-o", "nowhere/schema.json"]),
     Case("options", "eval of a folder that is no run", ["eval", "notes"], {"notes/todo.txt": "mine"}),
     # A finished run given bad instructions: refused, the run unchanged.
     Case("runs", "eval --episodes 0", ["eval", "run", "--episodes", "0"], needs_run=True),
+    Case("runs", "eval --seed -1", ["eval", "run", "--seed", "-1"], needs_run=True),
     Case("runs", "resume with fewer steps than done", ["train", "--resume", "run", "--steps", "200"], needs_run=True),
     Case("runs", "resume --steps 0", ["train", "--resume", "run", "--steps", "0"], needs_run=True),
     Case(

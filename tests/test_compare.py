@@ -733,3 +733,6 @@ def test_a_spec_of_a_model_file_is_refused_with_what_to_do(tmp_path):
     spec = ROOT / "examples" / "new_robot" / "quadruped_walk.yaml"
     with pytest.raises(CompareError, match="its robot is a urdf file with a task, not a Gymnasium env"):
         plan("Hopper-v5", parse_algos(f"q:{spec}"), [0], 100, 50, 1, tmp_path, 1)
+    with pytest.raises(CompareError, match="not a Gymnasium env"):  # refused before anything is written
+        compare("Hopper-v5", parse_algos(f"q:{spec}"), [0], 100, workspace=tmp_path / "ws", log=lambda *_: None)
+    assert not (tmp_path / "ws").exists()

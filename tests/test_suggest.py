@@ -236,3 +236,19 @@ def test_an_empty_urdf_and_a_2000_link_chain(tmp_path):
     )
     text = suggest(urdf=chain)  # walked iteratively: no RecursionError
     assert "2000 actuators in 2000 tactics" in text and "parents: [l1999]" in text
+
+
+def test_a_cycle_through_2000_links_is_named_by_its_ends_and_its_length(tmp_path):
+    from bsn.errors import RobotModelError
+    from bsn.robots.urdf_model import load_urdf
+
+    ring = tmp_path / "ring.urdf"
+    links = "".join(_link(f"l{i}") for i in range(2000))
+    joints = "".join(_joint(f"j{i}", f"l{i}", f"l{(i + 1) % 2000}") for i in range(2000))
+    ring.write_text(f'<robot name="r">{links}{joints}</robot>')
+    with pytest.raises(RobotModelError) as err:
+        load_urdf(ring)
+    message = str(err.value)
+    assert message.endswith(
+        "its links form a cycle (2,000 links): l0 -> l1 -> l2 -> l3 -> l4 -> ... -> l1996 -> l1997 -> l1998 -> l1999 -> l0"
+    )

@@ -104,16 +104,19 @@ def _check_tree(root, path: Path) -> None:
                 f"{parent_of[child][0]!r} and {name!r}: a URDF is a tree"
             )
         parent_of[child] = (name, parent)
+    reaches_root: set[str] = set()
     for start in links:  # every link must reach a root by walking up: otherwise it sits on a cycle
-        walked, link = [start], start
-        while link in parent_of:
+        walked, on_walk, link = [start], {start}, start
+        while link in parent_of and link not in reaches_root:
             link = parent_of[link][1]
-            if link in walked:
-                loop = walked[walked.index(link) :] + [link]
-                raise RobotModelError(
-                    f"{path}: cannot load URDF: its links form a cycle: {' -> '.join(reversed(loop))}"
-                )
+            if link in on_walk:
+                loop = list(reversed(walked[walked.index(link) :] + [link]))
+                shown = loop if len(loop) <= 12 else [*loop[:5], "...", *loop[-5:]]
+                size = f" ({len(loop) - 1:,} links)" if len(loop) > 12 else ""
+                raise RobotModelError(f"{path}: cannot load URDF: its links form a cycle{size}: {' -> '.join(shown)}")
             walked.append(link)
+            on_walk.add(link)
+        reaches_root.update(walked)  # each link is walked up from once: a long chain is linear, not cubic
 
 
 def _xacro_line(root) -> int | None:

@@ -77,21 +77,12 @@ def compare(
         from bsn.extras import require
 
         require("stable_baselines3", purpose="the sb3-* baselines")
+    # Planned first: a sweep refused for its specs or device writes nothing into the workspace.
+    jobs = plan(
+        env, algos, seeds, steps, eval_every, eval_episodes, workspace, threads, sb3_checkpoint_every, precision, device
+    )
     ResultsDB(workspace / "results.db")  # create it before workers race to
     with _lock(workspace):  # held until this returns or the process ends
-        jobs = plan(
-            env,
-            algos,
-            seeds,
-            steps,
-            eval_every,
-            eval_episodes,
-            workspace,
-            threads,
-            sb3_checkpoint_every,
-            precision,
-            device,
-        )
         log(f"{len(jobs)} runs ({len(algos)} algorithms x {len(seeds)} seeds, {steps} steps each) -> {workspace}")
         done, jobs = _split_committed(jobs, committed, log)
         threads = _threads_per_run(threads, workers, len(jobs), use_ray, log)
