@@ -22,6 +22,9 @@ Part 3: float32 against bfloat16 matmuls at 1024x1024, where the matmuls dominat
 Part 4: CrossQ on Hopper-v5: bsn's `train.algorithm: crossq` (specs/crossq/hopper_1p_crossq.yaml with
 no speed flags) against sb3-contrib's CrossQ with the same critic width (--crossq-widths, default
 256 512 1024), both with a 256x256 actor, batch 256, UTD 1, steps/s after warm-up, interleaved.
+Part 5: what a CrossQ step costs against a SAC step, per env (--envs): bsn's SAC-1P (specs/ENV_1p)
+against bsn's crossq (specs/crossq/ENV_1p_crossq), both with no speed flags, interleaved, so the
+study can set CrossQ against SAC at equal compute (`python benchmarks/equal_cost.py`).
 """
 
 from __future__ import annotations
@@ -43,6 +46,7 @@ from bsn.training.trainer import Trainer, resolve_runtime
 SPECS = Path(__file__).resolve().parent.parent / "specs"
 RUN_STEPS = 100_000  # the run the "defaults" rows stand for
 WARMUP = 5_000  # random steps before updates start: bsn's default and SB3's learning_starts here
+ONE_TACTIC_SPECS = {"Hopper-v5": "hopper", "Walker2d-v5": "walker2d", "Humanoid-v5": "humanoid"}  # part 5
 
 
 class BsnRunner:
@@ -181,8 +185,13 @@ def main() -> None:
     parser.add_argument("--threads", type=int, default=2)
     parser.add_argument("--device", default="cpu", choices=["cpu", "cuda"])
     parser.add_argument("--emulated-bf16", action="store_true", help="time bf16 rows even where bf16 is emulated")
-    parser.add_argument("--part", type=int, nargs="*", default=[1, 2, 3, 4], help="which parts to run")
+    parser.add_argument(
+        "--part", type=int, nargs="*", default=[1, 2, 3, 4], help="which parts to run (part 5 only when named)"
+    )
     parser.add_argument("--crossq-widths", type=int, nargs="*", default=[256, 512, 1024], help="part 4's critic widths")
+    parser.add_argument(
+        "--envs", nargs="*", default=list(ONE_TACTIC_SPECS), choices=list(ONE_TACTIC_SPECS), help="part 5's envs"
+    )
     args = parser.parse_args()
     torch.set_num_threads(args.threads)
 
@@ -203,6 +212,8 @@ def main() -> None:
         part3(args, device)
     if 4 in args.part:
         part4(args, device)
+    if 5 in args.part:
+        part5(args, device)
 
 
 def part1(args, device: str, bf16: bool) -> None:
@@ -273,6 +284,31 @@ def part4(args, device: str) -> None:
     for width in args.crossq_widths:
         r = runners[f"bsn crossq {width}"].runtime
         print(f"bsn crossq {width}: {'compiled' if r.compile else 'eager'} {r.precision} (no speed flags)")
+
+
+def part5(args, device: str) -> None:
+    import tempfile
+
+    print(
+        "\n| bsn 1P, no speed flags | SAC steps/s | crossq steps/s | crossq's cost per step vs SAC's | 100,000 steps: SAC / crossq |"
+    )
+    print("|---|---:|---:|---:|---:|")
+    for env in args.envs:
+        stem = ONE_TACTIC_SPECS[env]
+        with tempfile.TemporaryDirectory() as tmp:
+            runners = {
+                "sac": BsnRunner(f"{stem}_1p", Path(tmp), "sac", device),
+                "crossq": BsnRunner(f"crossq/{stem}_1p_crossq", Path(tmp), "crossq", device),
+            }
+            rates = steps_per_second(runners, args.steps, args.chunk)
+        runs = {name: whole_run_seconds(runners[name], rate) / 60 for name, rate in rates.items()}
+        print(
+            f"| {env} | {rates['sac']:.0f} | {rates['crossq']:.0f} | {rates['sac'] / rates['crossq']:.2f}x "
+            f"| {runs['sac']:.0f} / {runs['crossq']:.0f} min |"
+        )
+        for name, runner in runners.items():
+            r = runner.runtime
+            print(f"  {env} {name}: {'compiled' if r.compile else 'eager'} {r.precision} (no speed flags)")
 
 
 def part2(args, device: str, bf16: bool) -> None:
