@@ -292,6 +292,19 @@ def test_pd_servos_hold_a_robot_standing_for_a_whole_episode(tmp_path, robot):
         assert steps == 1000 and total == pytest.approx(1000, abs=5), (seed, steps, total)
 
 
+def test_the_forward_weight_defaults_to_one_per_standing_height_under_servos_and_ants_one_per_m_s_else():
+    servos = gym.make("bsn/Walk-v0", model=str(QUADRUPED)).unwrapped
+    servos.reset(seed=0)
+    assert servos.forward_weight == pytest.approx(1 / servos.built.standing_height)
+    assert 2.0 < servos.forward_weight < 3.0  # the fixture stands 0.39 m tall
+    info = servos.step(np.full(servos.model.nu, 0.5, dtype=np.float32))[4]
+    assert info["x_velocity"] != 0 and info["reward_forward"] == pytest.approx(
+        servos.forward_weight * info["x_velocity"]
+    )
+    assert quadruped().unwrapped.forward_weight == 1.0  # motors: Ant-v5's
+    assert gym.make("bsn/Walk-v0", model=str(QUADRUPED), forward_weight=0.5).unwrapped.forward_weight == 0.5
+
+
 def test_the_observation_is_legged_rls_with_the_pose_relative_to_standing():
     env = gym.make("bsn/Walk-v0", model=str(QUADRUPED))
     walk = env.unwrapped

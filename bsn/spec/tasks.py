@@ -77,7 +77,13 @@ class WalkTask(_TaskParams):
         "actuator's control range. 0.05 as in Gymnasium's tutorial for a quadruped in Ant-v5 (Ant's own 0.5 "
         "would cost a 12-motor robot more than the healthy reward).",
     )
-    forward_weight: Number = Field(1.0, description="Reward per m/s of the base's forward (+x) velocity.")
+    forward_weight: Number | None = Field(
+        None,
+        description="Reward per m/s of the base's forward (+x) velocity. Default: with actuation position, 1 over "
+        "the standing height (reward per standing height per second, so robots of any size are paid alike for "
+        "walking at their own scale: Go1, 0.37 m, 2.7; at 1 per m/s Go1 learnt to stand, not walk); otherwise 1, "
+        "as Ant-v5.",
+    )
     healthy_reward: Number = Field(1.0, description="Reward for every step the robot is healthy.")
     healthy_z: tuple[Annotated[Number, Field(ge=0)], Annotated[Number, Field(ge=0)]] | None = Field(
         None,

@@ -694,6 +694,16 @@ def task_robot(path: str | Path, task: WalkTask | ReachTask, kind: str | None = 
     return robot_of(build(path, task, kind))
 
 
+def default_forward_weight(built: TaskModel) -> float:
+    """walk's forward_weight where the spec gives none: 1 per standing height for PD servos around a
+    standing pose (walking one's own height per second pays as much as staying up), Ant-v5's 1 per m/s
+    for motors and a model's own actuators."""
+    if built.default_pose is None:
+        return 1.0
+    # The floor on the height keeps a base whose origin sits near its feet (healthy_z given) from a huge weight.
+    return 1.0 / max(built.standing_height, 0.1)
+
+
 def actuation_notes(built: TaskModel) -> list[str]:
     """What bsn chose to drive a walk robot with, in words (`bsn suggest` writes them as comments)."""
     model = built.model
@@ -707,7 +717,8 @@ def actuation_notes(built: TaskModel) -> list[str]:
     return [
         f"walk: actuation position (the model has no actuators): a PD servo per joint, kp {kp:.3g}, "
         f"kv {-model.actuator_biasprm[0, 2]:.3g}, targets = standing pose +- {half:.3g} rad",
-        f"standing pose from {built.standing_source}, base {built.standing_height:.3f} m above the floor",
+        f"standing pose from {built.standing_source}, base {built.standing_height:.3f} m above the floor; "
+        f"forward reward {default_forward_weight(built):.3g} per m/s by default (1 per standing height)",
         f"(to set it: task: {{name: walk, default_pose: {{{pose}}}}})",
     ]
 

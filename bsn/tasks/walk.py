@@ -1,7 +1,7 @@
 """walk: move the base forward while staying upright, for any robot with a floating base.
 
 Modelled on Gymnasium's Ant-v5 (and Humanoid-v5): reward = forward_weight * the base's +x
-velocity + healthy_reward while healthy - ctrl_cost_weight * sum(action^2); the episode ends
+velocity (by default 1 per m/s, as Ant; 1 per standing height with PD servos, see below) + healthy_reward while healthy - ctrl_cost_weight * sum(action^2); the episode ends
 when the robot is unhealthy; observation = qpos without the base's x and y, then qvel.
 Where it differs, and why:
 - healthy: the base's height above the floor within `healthy_z`, by default 0.5 to 2 times the
@@ -39,7 +39,7 @@ import mujoco
 import numpy as np
 
 from bsn.tasks.env import TaskEnv
-from bsn.tasks.model import drop_onto_floor
+from bsn.tasks.model import default_forward_weight, drop_onto_floor
 
 
 class WalkEnv(TaskEnv):
@@ -51,6 +51,8 @@ class WalkEnv(TaskEnv):
         self._base = int(m.jnt_qposadr[self._free_joint])  # qpos address of the base's free joint
         h = self.built.standing_height
         self.healthy_z = tuple(self.params.healthy_z or (0.5 * h, 2.0 * h))
+        given = self.params.forward_weight
+        self.forward_weight = float(given) if given is not None else default_forward_weight(self.built)
         # The base-frame direction that points up in the start pose: "upright" is measured from
         # there, whichever way the model's base frame is oriented.
         start = np.zeros(9)
@@ -76,7 +78,7 @@ class WalkEnv(TaskEnv):
         # Diverged: MuJoCo put the robot back at its start; no forward reward for that jump, and the end.
         x_velocity = (float(self.data.qpos[self._base]) - x_before) / self.dt if stable else 0.0
         healthy = stable and self.is_healthy
-        forward = self.params.forward_weight * x_velocity
+        forward = self.forward_weight * x_velocity
         survive = self.params.healthy_reward * healthy
         ctrl = self.control_cost(action)
         reward = forward + survive - ctrl
