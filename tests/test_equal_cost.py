@@ -51,6 +51,8 @@ def test_a_ratio_too_large_for_any_evaluation_leaves_the_rows_out_and_bad_labels
     assert equal_cost(curves(0.01, 0.02), "sac", "crossq", cost_ratio=100.0) == []
     with pytest.raises(ValueError, match="no evaluations of 'crossq-w512'"):
         equal_cost(curves(0.01, 0.02), "sac", "crossq-w512", cost_ratio=2.0)
+    with pytest.raises(ValueError, match="no evaluations of 'crossq-w512'"):
+        table(curves(0.01, 0.02), "sac", "crossq-w512", cost_ratio=2.0)
     with pytest.raises(ValueError, match="cost_ratio must be positive"):
         equal_cost(curves(0.01, 0.02), "sac", "crossq", cost_ratio=0.0)
 

@@ -65,13 +65,14 @@ def _row(cheap_where: str, dear_where: str, cheap: np.ndarray, dear: np.ndarray)
 
 def table(curves: Curves, cheap: str, dear: str, cost_ratio: float) -> str:
     """Markdown table of `equal_cost`, with the cost ratio it assumed."""
+    rows = equal_cost(curves, cheap, dear, cost_ratio)  # first: it names a label with no evaluations
     n, m = curves.returns[cheap].shape[0], curves.returns[dear].shape[0]
     lines = [
         f"| {curves.env}, equal wall-clock: {dear} costs {cost_ratio:.2f}x {cheap} per step | {cheap}, {n} seeds "
         f"| {dear} in the same time | {dear}, {m} seeds | {dear} - {cheap} [95% CI] | P({dear} better) [95% CI] |",
         "|---|---:|---|---:|---:|---:|",
     ]
-    for r in equal_cost(curves, cheap, dear, cost_ratio):
+    for r in rows:
         c = r.comparison
         (dl, dh), (pl, ph) = c.difference_ci, c.improvement_ci
         lines.append(
