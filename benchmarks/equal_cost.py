@@ -1,7 +1,7 @@
 """CrossQ against SAC (or any two labels) at equal wall-clock, from committed evaluations.
 
-    python benchmarks/equal_cost.py --from docs/results --env Hopper-v5 --cost-ratio 2.1
-    python benchmarks/equal_cost.py --from docs/results --env Humanoid-v5 --cheap sac --dear crossq --cost-ratio 1.9
+    python benchmarks/equal_cost.py --from docs/results --env Hopper-v5 --cost-ratio 1.19
+    python benchmarks/equal_cost.py --from docs/results --env Humanoid-v5 --cheap sac --dear crossq --cost-ratio 1.24
 
 --cost-ratio is the dearer label's seconds per environment step over the cheaper one's, measured in
 one run on one CPU: the "crossq's cost per step vs SAC's" column of

@@ -53,8 +53,23 @@ def test_a_ratio_too_large_for_any_evaluation_leaves_the_rows_out_and_bad_labels
         equal_cost(curves(0.01, 0.02), "sac", "crossq-w512", cost_ratio=2.0)
     with pytest.raises(ValueError, match="no evaluations of 'crossq-w512'"):
         table(curves(0.01, 0.02), "sac", "crossq-w512", cost_ratio=2.0)
-    with pytest.raises(ValueError, match="cost_ratio must be positive"):
-        equal_cost(curves(0.01, 0.02), "sac", "crossq", cost_ratio=0.0)
+    for ratio in (0.0, 0.84):  # below 1 the labels are the wrong way round
+        with pytest.raises(ValueError, match="at least 1: got"):
+            equal_cost(curves(0.01, 0.02), "sac", "crossq", cost_ratio=ratio)
+
+
+def test_a_dear_run_cut_short_moves_the_comparison_back_instead_of_setting_300k_against_60k():
+    long_steps = np.arange(5_000, 300_001, 5_000)
+    short = Curves(
+        "Toy-v0",
+        {"sac": long_steps, "crossq": STEPS[:12]},  # crossq stopped at 60k
+        {"sac": 0.01 * long_steps[None, :].repeat(3, 0), "crossq": 0.02 * STEPS[None, :12].repeat(3, 0)},
+    )
+    final, late = equal_cost(short, "sac", "crossq", cost_ratio=1.19)
+    # 60k of crossq match 71.4k of SAC: the last SAC evaluation there is 70k, and crossq's at 70k / 1.19 is 55k.
+    assert (final.cheap_where, final.dear_where) == ("70,000", "55,000")
+    assert final.cheap.mean() == pytest.approx(700) and final.dear.mean() == pytest.approx(1_100)
+    assert late.cheap_where == "average of (56,000, 70,000]"
 
 
 def test_the_table_names_the_ratio_and_the_seeds_of_each():

@@ -1,11 +1,13 @@
 """Two algorithms at equal compute instead of equal samples.
 
-A CrossQ step costs about twice a SAC step on a CPU, so "ahead at 100k steps" says nothing about
-which to run for an hour. Given `cost_ratio` = the dearer algorithm's seconds per environment step
+A CrossQ step costs more than a SAC step (1.1-1.3x on one thread of a CPU, more with wide critics), so
+"ahead at 100k steps" does not yet say which to run for an hour. Given `cost_ratio` = the dearer algorithm's seconds per environment step
 over the cheaper one's (measured in one run on one CPU: `benchmarks/bench_speed.py --part 5`), the
 cheaper one's return at step S is set against the dearer one's at S / cost_ratio: the same wall-clock
 time. The dearer one is read at its last evaluation at or before S / cost_ratio (never interpolated
-upward), and its "last 20%" window is the cheaper one's, divided by the ratio.
+upward), and its "last 20%" window is the cheaper one's, divided by the ratio. S is the cheaper
+one's last evaluation that the dearer one's runs reached the equal of: a dearer run cut short
+moves S back, rather than setting a long run against a short one.
 """
 
 from __future__ import annotations
@@ -29,21 +31,29 @@ class EqualCost(NamedTuple):
 
 
 def equal_cost(curves: Curves, cheap: str, dear: str, cost_ratio: float) -> list[EqualCost]:
-    """`dear` against `cheap` at `cheap`'s last evaluation step and over its last 20%, each at equal
-    wall-clock. Rows are left out where `dear` has no evaluation early enough."""
+    """`dear` against `cheap` at `cheap`'s last evaluation step S that `dear` ran long enough to match
+    (S / cost_ratio <= dear's last step) and over the last 20% of S, each at equal wall-clock. Rows are
+    left out where `dear` has no evaluation early enough."""
     for algo in (cheap, dear):
         if algo not in curves.steps or not len(curves.steps[algo]):
             raise ValueError(f"{curves.env}: no evaluations of {algo!r} (have: {', '.join(sorted(curves.steps))})")
-    if not cost_ratio > 0:
-        raise ValueError(f"cost_ratio must be positive, got {cost_ratio}")
+    if not cost_ratio >= 1:
+        raise ValueError(
+            f"cost_ratio is the dearer one's cost per step over the cheaper one's, at least 1: got {cost_ratio} "
+            "(swap cheap and dear)"
+        )
     cheap_steps, cheap_returns = curves.steps[cheap], curves.returns[cheap]
     dear_steps, dear_returns = curves.steps[dear], curves.returns[dear]
-    final = int(cheap_steps[-1])
+    matched = np.nonzero(cheap_steps / cost_ratio <= dear_steps[-1])[0]
+    if not len(matched):
+        return []
+    i = int(matched[-1])
+    final = int(cheap_steps[i])
     rows = []
     early_enough = np.nonzero(dear_steps <= final / cost_ratio)[0]
     if len(early_enough):
         j = early_enough[-1]
-        rows.append(_row(f"{final:,}", f"{dear_steps[j]:,}", cheap_returns[:, -1], dear_returns[:, j]))
+        rows.append(_row(f"{final:,}", f"{dear_steps[j]:,}", cheap_returns[:, i], dear_returns[:, j]))
     late_from = int((1 - LATE_FRACTION) * final)
     cheap_late = (cheap_steps > late_from) & (cheap_steps <= final)
     dear_late = (dear_steps > late_from / cost_ratio) & (dear_steps <= final / cost_ratio)

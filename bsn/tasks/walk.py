@@ -26,7 +26,10 @@ Where it differs, and why:
   the observation is legged RL's: the base's height above the floor (1), gravity in the base frame
   (3, the orientation up to heading), the base's linear and angular velocity in the base frame
   (3 + 3), the joint angles minus the standing pose (n), the joint velocities (n) and the last action
-  (n, in [-1, 1]). With torque motors or the model's own actuators, Ant's layout below.
+  (n, in [-1, 1]). With torque motors or the model's own actuators, Ant's layout below. The
+  forward weight's default is then 1 per standing height (`default_forward_weight`), not Ant's 1
+  per m/s: at 1 per m/s a 0.37 m quadruped earns a fraction of its healthy reward by walking, and
+  Go1 learnt to stand still.
 - the start pose is keyframe 0 or the zero pose, dropped so the lowest collision geom rests
   on the floor; the reset noise moves the joint angles (uniform, +-reset_noise) and the
   velocities (reset_noise * a standard normal, as Ant), not the base's position and

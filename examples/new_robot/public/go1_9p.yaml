@@ -3,7 +3,7 @@
 # Suggested by `bsn suggest` (per=body, roots=attach, structure=tree, task=walk) from go1.xml:
 # 12 actuators in 9 tactics. Edit freely; `bsn validate` checks the result.
 # walk: actuation position (the model has no actuators): a PD servo per joint, kp 95.4, kv 1.91, targets = standing pose +- 0.25 rad
-# standing pose from the zero pose clipped into range, moved 25% of the way to the middle of each joint's range, base 0.373 m above the floor
+# standing pose from the zero pose clipped into range, moved 25% of the way to the middle of each joint's range, base 0.373 m above the floor; forward reward 2.68 per m/s by default (1 per standing height)
 # (to set it: task: {name: walk, default_pose: {FR_hip_joint: 0, FR_thigh_joint: 0.477, FR_calf_joint: -1.13, FL_hip_joint: 0, FL_thigh_joint: 0.477, FL_calf_joint: -1.13, RR_hip_joint: 0, RR_thigh_joint: 0.477, RR_calf_joint: -1.13, RL_hip_joint: 0, RL_thigh_joint: 0.477, RL_calf_joint: -1.13}})
 name: go1_9p
 robot: {mjcf: go1.xml, task: walk}
