@@ -209,7 +209,7 @@ def train(
     ] = None,
     progress: Annotated[bool, typer.Option(help="Show a progress bar.")] = True,
 ) -> None:
-    """Train a spec with BSAC (or continue a run with --resume)."""
+    """Train a spec with its algorithm (CrossQ unless it names SAC), or continue a run with --resume."""
     from bsn.training.trainer import resume as resume_run
     from bsn.training.trainer import train as train_run
 

@@ -4,6 +4,7 @@
 # wrong action indices; bsn maps each tactic to its actuators by name.)
 name: humanoid_3p
 robot: {env: Humanoid-v5}
+train: {algorithm: sac}  # as docs/results.md's study ran it; the default, crossq, is in specs/crossq/
 tactics:
   - {name: abdomen, actuators: ["abdomen_.*"]}
   - {name: legs, actuators: ["right_hip_.*", right_knee, "left_hip_.*", left_knee], parents: [abdomen]}

@@ -2,6 +2,7 @@
 # The paper's Humanoid 5P BSN: the abdomen is the parent of the four limbs.
 name: humanoid_5p
 robot: {env: Humanoid-v5}
+train: {algorithm: sac}  # as docs/results.md's study ran it; the default, crossq, is in specs/crossq/
 tactics:
   - {name: abdomen, actuators: ["abdomen_.*"]}
   - {name: right_leg, actuators: ["right_hip_.*", right_knee], parents: [abdomen]}

@@ -2,6 +2,7 @@
 # The authors' Humanoid 9P BSN: abdomen -> hip -> knee and abdomen -> shoulder -> elbow per side.
 name: humanoid_9p
 robot: {env: Humanoid-v5}
+train: {algorithm: sac}  # as docs/results.md's study ran it; the default, crossq, is in specs/crossq/
 tactics:
   - {name: abdomen, actuators: ["abdomen_.*"]}
   - {name: right_hip, actuators: ["right_hip_.*"], parents: [abdomen]}

@@ -2,6 +2,7 @@
 # The paper's Walker2d BSN: both hips, then each knee, then each ankle.
 name: walker2d_5p
 robot: {env: Walker2d-v5}
+train: {algorithm: sac}  # as docs/results.md's study ran it; the default, crossq, is in specs/crossq/
 tactics:
   - {name: hips, actuators: [thigh_joint, thigh_left_joint]}
   - {name: right_knee, actuators: [leg_joint], parents: [hips]}

@@ -277,6 +277,29 @@ def test_a_worker_stopped_by_the_sweep_keeps_saving_when_the_sweep_signal_arrive
     assert ResultsDB(tmp_path / "ws" / "results.db").runs()[0]["status"] == "interrupted"
 
 
+def test_every_committed_study_run_is_still_found_by_a_shipped_spec(tmp_path):
+    """The default algorithm changed from sac to crossq: the SAC study's specs name `algorithm: sac`, so
+    their resolved specs, and the hashes `--committed docs/results` matches, are what they were."""
+    from pathlib import Path
+
+    from bsn.spec import load_spec
+    from bsn.study.compare import plan
+    from bsn.study.evaluations import read_runs
+
+    repo = Path(__file__).resolve().parent.parent
+    shipped = sorted((repo / "specs").rglob("*.yaml"))
+    for runs_csv in sorted((repo / "docs" / "results").glob("*_runs.csv")):
+        env = runs_csv.name.removesuffix("_runs.csv")
+        records = read_runs(runs_csv)
+        here = [f"s{i}:{p}" for i, p in enumerate(shipped) if load_spec(p).robot.env == env]
+        baselines = sorted({r.algo for r in records if r.algo.startswith("sb3-")})
+        hashes = {
+            job.spec_hash for job in plan(env, parse_algos(",".join(here + baselines)), [0], 1, 5_000, 10, tmp_path, 1)
+        }
+        lost = sorted({(r.algo, r.spec_hash) for r in records if r.spec_hash not in hashes})
+        assert records and not lost, (env, lost)
+
+
 def test_what_makes_two_runs_the_same_run(write_spec, tmp_path):
     from bsn.study.compare import plan
 

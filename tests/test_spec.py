@@ -118,6 +118,40 @@ def test_a_spec_name_must_be_one_plain_folder_name(write_spec, name):
     assert "cannot name a run folder" in problems["name"]
 
 
+def test_a_spec_that_names_no_algorithm_trains_with_crossq_and_the_paper_preset_with_sac(write_spec):
+    from bsn.spec.models import TrainConfig
+
+    base = "name: h\nrobot: {env: Hopper-v5}\ntactics: [{name: a, actuators: ['0..2']}]\n"
+    default = load_spec(write_spec(base)).train
+    assert default.algorithm == "crossq" and (default.critic_lr, default.policy_delay) == (1e-3, 3)
+    assert TrainConfig().algorithm == "crossq"  # a Spec built in Python, not from YAML, too
+    paper = load_spec(write_spec(base + "train: {preset: paper}\n")).train
+    assert paper.algorithm == "sac" and paper.value_network and paper.critic_lr == 3e-4
+    sac = load_spec(write_spec(base + "train: {algorithm: sac}\n")).train
+    assert (sac.critic_lr, sac.policy_delay, tuple(sac.adam_betas)) == (3e-4, 1, (0.9, 0.999))
+    # A SAC-only field under the default algorithm: the message says how to ask for SAC.
+    with pytest.raises(SpecError, match="crossq \\(the default\\).*write algorithm: sac"):
+        load_spec(write_spec(base + "train: {value_network: true}\n"))
+
+
+def test_a_run_made_before_the_algorithm_field_existed_reads_back_as_the_sac_run_it_was(tmp_path):
+    from bsn.spec.models import Spec
+    from bsn.storage.run_dir import RunDir, write_json
+
+    old = Spec.model_validate(
+        {"name": "h", "robot": {"env": "Hopper-v5"}, "tactics": [{"name": "a", "actuators": ["0..2"]}]}
+    ).model_dump(mode="json")
+    old["train"].update(algorithm="sac", critic_lr=3e-4, actor_lr=3e-4, alpha_lr=3e-4, policy_delay=1)
+    for field in ("algorithm", "adam_betas", "policy_delay", "batch_renorm"):  # what an early run's config lacks
+        old["train"].pop(field)
+    (tmp_path / "run").mkdir()
+    write_json(tmp_path / "run" / "config.json", {"spec": old, "spec_dir": str(tmp_path)})
+    spec, _ = RunDir(tmp_path / "run").spec()
+    assert (
+        spec.train.algorithm == "sac" and spec.train.policy_delay == 1 and tuple(spec.train.adam_betas) == (0.9, 0.999)
+    )
+
+
 def test_crossq_defaults_and_an_override_of_the_algorithm_brings_the_new_ones(write_spec):
     from bsn.spec import apply_overrides
     from bsn.spec.models import CROSSQ_CRITIC_WIDTH

@@ -284,11 +284,12 @@ def test_paper_preset_and_per_node_temperature_train(write_spec, tmp_path):
     assert last["tactic/hip/alpha"] != last["tactic/knee/alpha"]
 
 
-def test_learns_inverted_pendulum(tmp_path):
-    """Real learning: a random policy scores ~6; SAC balances the pole (1,000) within 10k steps.
+@pytest.mark.parametrize("algorithm", ["crossq", "sac"])
+def test_learns_inverted_pendulum(tmp_path, algorithm):
+    """Real learning: a random policy scores ~6; each algorithm balances the pole (1,000) within 10k steps.
 
     Threshold: the best evaluation (5 deterministic episodes) up to 10k steps reaches 500.
-    Seed 0 here reached 1,000 at 8k steps; the run takes about 40 s on one thread.
+    Seed 0 here reached 1,000 at 8k steps with SAC; each run takes about 40 s on one thread.
     """
     from conftest import FIXTURES
 
@@ -300,6 +301,7 @@ def test_learns_inverted_pendulum(tmp_path):
         threads=1,
         progress=False,
         log=lambda *_: None,
+        overrides=[f"train.algorithm={algorithm}"],
     )
     best = max(e["mean"] for e in result.evaluations)
     assert result.evaluations[0]["mean"] < 100

@@ -137,6 +137,7 @@ TRAIN_PRESETS: dict[str, dict[str, Any]] = {
     # temperature 1 with mean aggregation, no random warm-up, updates from 256 samples,
     # time-limit ends treated as terminal.
     "paper": {
+        "algorithm": "sac",
         "value_network": True,
         "reward_scale": 2.0,
         "alpha": 1.0,
@@ -154,6 +155,10 @@ TRAIN_PRESETS: dict[str, dict[str, Any]] = {
 # keeps the temperature's at 0.9), the actor and temperature stepped every third critic step; the critic
 # width is bsn's CPU choice (README: CrossQ).
 CROSSQ_CRITIC_WIDTH = 256
+# The algorithm of a spec that names none (and whose preset brings none): CrossQ, since it beat SAC at
+# equal wall-clock on Hopper-v5 and Humanoid-v5 (README: CrossQ). Runs from before the field existed are
+# SAC runs (_FIELDS_ADDED_LATER), and the SAC study's specs name `algorithm: sac`.
+DEFAULT_ALGORITHM = "crossq"
 ALGORITHM_DEFAULTS: dict[str, dict[str, Any]] = {
     "sac": {},
     "crossq": {
@@ -192,16 +197,18 @@ PRESET_POLICY: dict[str, dict[str, Any]] = {"paper": {"std": "clamped"}}
 
 
 class TrainConfig(_Strict):
-    """Trainer hyperparameters. Defaults are modern SAC; `preset: paper` gives the authors'."""
+    """Trainer hyperparameters. The default algorithm is CrossQ; `algorithm: sac` gives modern SAC and
+    `preset: paper` the authors' SAC recipe."""
 
     preset: Literal["sac", "paper"] = Field("sac", description="Default values to start from.")
     algorithm: Literal["sac", "crossq"] = Field(
-        "sac",
-        description="'sac': soft actor-critic with target Q networks. 'crossq': CrossQ (Bhatt et al. 2024): "
+        DEFAULT_ALGORITHM,
+        description="'crossq' (the default; `preset: paper` brings 'sac'): CrossQ (Bhatt et al. 2024): "
         "batch-renormalised critics, no target networks, one critic pass over (s, a) and (s', a') together, "
-        "the actor and temperature stepped every `policy_delay` critic steps. 'crossq' changes the defaults "
+        "the actor and temperature stepped every `policy_delay` critic steps; it sets the defaults "
         "of actor_lr, critic_lr, alpha_lr (1e-3), adam_betas ([0.5, 0.999]), policy_delay (3) and "
-        f"critic_hidden ([{CROSSQ_CRITIC_WIDTH}, {CROSSQ_CRITIC_WIDTH}]); fields you set win.",
+        f"critic_hidden ([{CROSSQ_CRITIC_WIDTH}, {CROSSQ_CRITIC_WIDTH}]); fields you set win. 'sac': soft "
+        "actor-critic with target Q networks (the BSAC paper's learner, and docs/results.md's study).",
     )
     total_steps: PositiveInt = Field(1_000_000, description="Environment steps to train for.")
     random_steps: Annotated[int, Field(ge=0)] = Field(
@@ -289,8 +296,9 @@ class TrainConfig(_Strict):
         `algorithm` (`--set`) brings the new one's defaults instead of keeping the old one's."""
         if not isinstance(data, dict):
             return handler(data)
-        preset, algorithm = data.get("preset", "sac"), data.get("algorithm", "sac")
+        preset = data.get("preset", "sac")
         preset_defaults = TRAIN_PRESETS.get(preset, {}) if isinstance(preset, str) else {}
+        algorithm = data.get("algorithm", preset_defaults.get("algorithm", DEFAULT_ALGORITHM))
         algorithm_defaults = ALGORITHM_DEFAULTS.get(algorithm, {}) if isinstance(algorithm, str) else {}
         model = handler({**preset_defaults, **algorithm_defaults, **data})
         object.__setattr__(model, "__pydantic_fields_set__", set(data) & set(cls.model_fields))
@@ -303,11 +311,24 @@ class TrainConfig(_Strict):
         if self.buffer_size < self.batch_size:
             raise ValueError(f"buffer_size ({self.buffer_size}) must hold at least one batch ({self.batch_size})")
         if self.algorithm == "crossq":
+            # crossq is also the default, so each message says how to ask for SAC instead.
             if self.preset == "paper" or self.value_network:
-                raise ValueError("algorithm crossq has no V network: it cannot take preset paper or value_network")
+                raise ValueError(
+                    "algorithm crossq (the default) has no V network: it cannot take preset paper or "
+                    "value_network (write algorithm: sac for SAC's)"
+                )
             if self.update_order != "critics_first":
-                raise ValueError("algorithm crossq steps the critics first: update_order must be critics_first")
+                raise ValueError(
+                    "algorithm crossq (the default) steps the critics first: update_order must be critics_first "
+                    "(write algorithm: sac for SAC's actor_first)"
+                )
         return self
+
+    @classmethod
+    def from_resolved(cls, train: dict[str, Any]) -> TrainConfig:
+        """A run's resolved train values (config.json) as they ran: a field added since the run was
+        made takes the value every run had before it (SAC, not today's default algorithm)."""
+        return cls.model_validate({**_FIELDS_ADDED_LATER, **train})
 
     def identity(self) -> dict[str, Any]:
         """The fields that make two runs the same run (`bsn compare`'s spec hash): all but the device,

@@ -3,6 +3,7 @@
 # The paper's Humanoid 5P BSN: the abdomen is the parent of the four limbs.
 name: humanoid_5p_shared
 robot: {env: Humanoid-v5}
+train: {algorithm: sac}  # as docs/results.md's study ran it; the default, crossq, is in specs/crossq/
 policy: {trunk: shared}
 tactics:
   - {name: abdomen, actuators: ["abdomen_.*"]}

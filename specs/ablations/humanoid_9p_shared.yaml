@@ -3,6 +3,7 @@
 # The authors' Humanoid 9P BSN: abdomen -> hip -> knee and abdomen -> shoulder -> elbow per side.
 name: humanoid_9p_shared
 robot: {env: Humanoid-v5}
+train: {algorithm: sac}  # as docs/results.md's study ran it; the default, crossq, is in specs/crossq/
 policy: {trunk: shared}
 tactics:
   - {name: abdomen, actuators: ["abdomen_.*"]}
