@@ -53,9 +53,8 @@ def spec_graph(name: str, hidden=(16, 16), trunk: str = "separate", head_hidden=
 
 def train_config(**fields) -> TrainConfig:
     """A validated TrainConfig (presets applied), eager and float32 whatever the defaults become, and
-    SAC unless `algorithm` (or a preset that brings one) says otherwise: the reference step here is SAC's."""
-    algorithm = {} if "algorithm" in fields or "preset" in fields else {"algorithm": "sac"}
-    return TrainConfig.model_validate({"compile": False, "precision": "float32", **algorithm, **fields})
+    SAC unless `algorithm` says otherwise: the reference step here is SAC's."""
+    return TrainConfig.model_validate({"compile": False, "precision": "float32", "algorithm": "sac", **fields})
 
 
 # -- networks from their stored weights ---------------------------------------------------------

@@ -176,6 +176,12 @@ ALGORITHM_DEFAULTS: dict[str, dict[str, Any]] = {
 _FIELDS_ADDED_LATER: dict[str, Any] = {"algorithm": "sac", "adam_betas": [0.9, 0.999], "policy_delay": 1}
 
 
+def as_it_ran(train: dict[str, Any]) -> dict[str, Any]:
+    """A run's resolved train values (config.json) as they ran: a field added since the run was made
+    takes the value every run had before it (SAC, not today's default algorithm)."""
+    return {**_FIELDS_ADDED_LATER, **train}
+
+
 class BatchRenormSettings(_Strict):
     """CrossQ's batch renormalization in the critics (sb3-contrib's BatchRenorm1d defaults)."""
 
@@ -323,12 +329,6 @@ class TrainConfig(_Strict):
                     "(write algorithm: sac for SAC's actor_first)"
                 )
         return self
-
-    @classmethod
-    def from_resolved(cls, train: dict[str, Any]) -> TrainConfig:
-        """A run's resolved train values (config.json) as they ran: a field added since the run was
-        made takes the value every run had before it (SAC, not today's default algorithm)."""
-        return cls.model_validate({**_FIELDS_ADDED_LATER, **train})
 
     def identity(self) -> dict[str, Any]:
         """The fields that make two runs the same run (`bsn compare`'s spec hash): all but the device,

@@ -87,13 +87,10 @@ class RunDir:
 
     def spec(self) -> tuple[Spec, dict]:
         """The spec the run was trained with (all train values resolved), and its config.json."""
-        from bsn.spec.models import Spec, TrainConfig
+        from bsn.spec.models import Spec, as_it_ran
 
         config = self.config()
-        resolved = dict(config["spec"])
-        if isinstance(resolved.get("train"), dict):  # a run from before a train field existed ran without it
-            resolved["train"] = TrainConfig.from_resolved(resolved["train"]).model_dump(mode="json")
-        spec = Spec.model_validate(resolved)
+        spec = Spec.model_validate({**config["spec"], "train": as_it_ran(config["spec"]["train"])})
         spec._path = Path(config["spec_dir"]) / "spec.yaml"  # relative robot paths resolve as they did
         return spec, config
 

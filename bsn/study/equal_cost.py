@@ -16,7 +16,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from bsn.study.report import LATE_FRACTION, Curves
+from bsn.study.report import LATE_FRACTION, Curves, at_or_before
 from bsn.study.stats import Comparison, compare
 
 
@@ -50,9 +50,8 @@ def equal_cost(curves: Curves, cheap: str, dear: str, cost_ratio: float) -> list
     i = int(matched[-1])
     final = int(cheap_steps[i])
     rows = []
-    early_enough = np.nonzero(dear_steps <= final / cost_ratio)[0]
-    if len(early_enough):
-        j = early_enough[-1]
+    j = at_or_before(dear_steps, final / cost_ratio)
+    if j is not None:
         rows.append(_row(f"{final:,}", f"{dear_steps[j]:,}", cheap_returns[:, i], dear_returns[:, j]))
     late_from = int((1 - LATE_FRACTION) * final)
     cheap_late = (cheap_steps > late_from) & (cheap_steps <= final)

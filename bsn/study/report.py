@@ -131,7 +131,7 @@ def plot_seeds(curves: Curves, out_stem: Path) -> Path:
     return path
 
 
-def _at(steps: np.ndarray, budget: int) -> int | None:
+def at_or_before(steps: np.ndarray, budget: float) -> int | None:
     """Index of the last evaluation at or before `budget`."""
     where = np.nonzero(steps <= budget)[0]
     return int(where[-1]) if len(where) else None
@@ -160,7 +160,7 @@ def table(curves: Curves, budgets: tuple[int, ...] = TABLE_STEPS) -> str:
     lines = [f"| {curves.env} | seeds | " + " | ".join(headers) + " |", "|---|---:|" + "---:|" * len(headers)]
     for algo in sorted(curves.steps):
         steps, returns = curves.steps[algo], curves.returns[algo]
-        per_seed = [returns[:, i] if (i := _at(steps, b)) is not None else None for b in columns]
+        per_seed = [returns[:, i] if (i := at_or_before(steps, b)) is not None else None for b in columns]
         if final:
             per_seed.append(_late(steps, returns, late_from, final))
         cells = ["-" if vals is None else _summary(vals) for vals in per_seed]
@@ -186,7 +186,7 @@ def comparison_table(curves: Curves, reference: str = REFERENCE, rows: list[str]
 
     def values(algo: str) -> tuple[np.ndarray | None, np.ndarray | None]:
         steps, returns = curves.steps[algo], curves.returns[algo]
-        i = _at(steps, final)
+        i = at_or_before(steps, final)
         return (returns[:, i] if i is not None else None), _late(steps, returns, late_from, final)
 
     headers = []
