@@ -608,6 +608,39 @@ def test_train_a_few_hundred_steps(tmp_path, robot, task):
     assert all(np.isfinite(e["mean"]) for e in result.evaluations)
 
 
+def test_a_run_records_what_walk_derived_and_refuses_to_resume_where_the_code_now_derives_otherwise(
+    tmp_path, monkeypatch
+):
+    from bsn.storage.run_dir import RunDir
+    from bsn.training.trainer import TrainingError, resume, train
+
+    spec = tmp_path / "walk.yaml"
+    spec.write_text(suggest(urdf=QUADRUPED, task="walk", relative_to=tmp_path) + TINY_TRAIN)
+    quiet = {"progress": False, "log": lambda *_: None}
+    asked = []
+    stopped = train(
+        spec,
+        steps=300,
+        run_dir=tmp_path / "run",
+        threads=1,
+        should_stop=lambda: len(asked.append(1) or asked) > 120,
+        **quiet,
+    )
+    assert stopped.status == "interrupted"
+    derived = RunDir(stopped.run_dir).config()["task_derived"]
+    walk = gym.make("bsn/Walk-v0", model=str(QUADRUPED)).unwrapped
+    assert derived["forward_weight"] == pytest.approx(walk.forward_weight) and derived["frame_skip"] == walk.frame_skip
+    assert derived["stiffness"] > 0 and len(derived["default_pose"]) == walk.model.nu
+    before = (tmp_path / "run" / "config.json").read_text()
+    # A later bsn that derives the weight otherwise would change the reward mid-run: refused, run untouched.
+    monkeypatch.setattr("bsn.tasks.walk.default_forward_weight", lambda built: 7.0)
+    with pytest.raises(TrainingError, match=r"cannot resume exactly.*forward_weight .* when it started, 7.0 now"):
+        resume(stopped.run_dir, **quiet)
+    assert (tmp_path / "run" / "config.json").read_text() == before
+    monkeypatch.undo()
+    assert resume(stopped.run_dir, should_stop=lambda: False, **quiet).step == 300
+
+
 def test_render_video_and_still(tmp_path):
     """rgb_array rendering, `bsn draw --render` and `bsn eval --video` for a URDF robot (offscreen EGL)."""
     from bsn.training.trainer import train

@@ -3,7 +3,9 @@
 RUN/
   spec.yaml          the spec as written (when it came from a file)
   config.json        resolved spec (all train values), seed, steps, threads, and the runtime that ran
-                     (device, compiled or eager, precision, CPU model and capability)
+                     (device, compiled or eager, precision, CPU model and capability); for a task
+                     env, `task_derived`: what it computed from the model (forward weight, servo gains,
+                     standing pose), which resume checks
   versions.json      python, torch, gymnasium, mujoco, bsn versions, and the git commit of the bsn source
   metrics.csv        training metrics every `log_every` steps (names: docs in README)
   evaluations.csv    step, mean and std of the deterministic evaluation, every return

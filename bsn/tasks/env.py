@@ -94,5 +94,10 @@ class TaskEnv(MujocoEnv, utils.EzPickle):
     def _prepare(self) -> None:
         """What a task reads from its built model once, before the first observation."""
 
+    def derived(self) -> dict:
+        """The values this env computed from the model where the task's parameters left them to bsn
+        (config.json records them, so a resume can check that the code still derives the same)."""
+        return {"frame_skip": int(self.frame_skip)}
+
     def _get_obs(self) -> np.ndarray:
         raise NotImplementedError

@@ -62,6 +62,19 @@ class WalkEnv(TaskEnv):
         mujoco.mju_quat2Mat(start, self.built.start_qpos[self._base + 3 : self._base + 7])
         self._up_in_base = start.reshape(3, 3).T @ np.array([0.0, 0.0, 1.0])
 
+    def derived(self) -> dict:
+        values = {
+            **super().derived(),
+            "forward_weight": self.forward_weight,
+            "healthy_z": [float(z) for z in self.healthy_z],
+            "standing_height": float(self.built.standing_height),
+        }
+        if self.built.default_pose is not None:  # PD servos: torque = kp (target - q) - kv qdot
+            values["stiffness"] = -float(self.model.actuator_biasprm[0, 1])
+            values["damping"] = -float(self.model.actuator_biasprm[0, 2])
+            values["default_pose"] = [float(a) for a in self.built.default_pose]
+        return values
+
     def upright(self) -> float:
         """Cosine of the base's tilt from its start orientation (1 upright, -1 upside down)."""
         rot = np.zeros(9)

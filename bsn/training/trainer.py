@@ -422,10 +422,32 @@ def train(
             "obs_dim": trainer.agent.actor.obs_dim,
             "runtime": runtime.as_dict(),  # what actually ran: device, compile, precision, CPU, threads
             "runtime_history": [{"from_step": 0, **runtime.as_dict()}],
+            **({"task_derived": derived} if (derived := task_derived(trainer.env)) else {}),
         },
     )
     log(f"training {spec.name} (seed {seed}) for {spec.train.total_steps} steps -> {run_dir}")
     return trainer.run(log)
+
+
+def task_derived(env) -> dict:
+    """What a bsn task env derived from its robot model (forward weight, servo gains, standing pose);
+    {} for a Gymnasium env, whose registration fixes everything."""
+    derived = getattr(env.unwrapped, "derived", None)
+    return derived() if callable(derived) else {}
+
+
+def derived_changes(recorded: dict | None, now: dict) -> str:
+    """The task values a run recorded that the code now derives otherwise, in words ("" when none;
+    a run made before they were recorded is not checked)."""
+    if not recorded:
+        return ""
+    changes = []
+    for key, was in recorded.items():
+        new = now.get(key)
+        same = new is not None and np.shape(was) == np.shape(new) and np.allclose(was, new, rtol=1e-9, atol=1e-12)
+        if not same:
+            changes.append(f"{key} {was} when it started, {new} now")
+    return "; ".join(changes)
 
 
 def planned_updates(cfg, total_steps: int, from_step: int = 0) -> int:
@@ -511,6 +533,15 @@ def resume(
         on_eval=on_eval,
         should_stop=should_stop,
     )
+    changed = derived_changes(config.get("task_derived"), task_derived(trainer.env))
+    if changed:
+        trainer.env.close()
+        trainer.eval_env.close()
+        raise TrainingError(
+            f"{run_dir} cannot resume exactly: this version of bsn derives its task differently ({changed}). "
+            "Name the run's values in a copy of its spec.yaml and train that as a new run, or resume with the "
+            "bsn version in its versions.json"
+        )
     try:
         trainer.load_checkpoint(state)
     except (RuntimeError, KeyError, ValueError) as exc:  # e.g. a checkpoint of other network sizes
