@@ -114,13 +114,14 @@ def draw(
 
     if render:
         _headless_gl()
-        from bsn.runs.video import draw_with_render, mujoco_model_for
+        from bsn.runs.video import draw_with_render, scene_for
 
         if output.suffix.lower() != ".png":
             raise _fail("--render writes a .png")
         with _user_errors():
             loaded = bsn.load_spec(spec)
-            written = draw_with_render(bsn.resolve(loaded), mujoco_model_for(loaded), output)
+            model, pose = scene_for(loaded)
+            written = draw_with_render(bsn.resolve(loaded), model, output, qpos=pose)
         out.print(f"wrote {written}")
         return
     with _user_errors():

@@ -345,6 +345,25 @@ def test_a_given_default_pose_is_where_the_targets_centre(tmp_path):
         build(QUADRUPED, WalkTask(default_pose={"FR_calf_joint": 9.0}))
 
 
+def test_the_start_pose_is_the_physical_pose_that_was_settled_and_checked():
+    """The start pose is where the search left the robot, in the file's joint coordinates: MuJoCo measures
+    each hinge from model.qpos0, so bsn must not move qpos0 to the start pose (it once did: Go1 then
+    started on straight legs, 8 cm above its settled crouch, with its knee range shifted by 1.1 rad)."""
+    pose = {"FR_calf_joint": 0.5, "FL_calf_joint": 0.5, "RR_calf_joint": 0.5, "RL_calf_joint": 0.5}
+    walk = gym.make("bsn/Walk-v0", model=str(QUADRUPED), default_pose=pose, reset_noise=0.0).unwrapped
+    built = walk.built
+    hinges = walk.model.jnt_qposadr[walk.model.actuator_trnid[:, 0]]
+    assert walk.model.qpos0[hinges] == pytest.approx(0)  # the URDF's zero, as MuJoCo compiled it
+    walk.reset(seed=0)
+    assert walk.data.qpos == pytest.approx(built.start_qpos, abs=1e-9)
+    assert walk.data.qpos[walk._base + 2] - built.floor_z == pytest.approx(built.standing_height, abs=1e-9)
+    assert lowest_point(walk.model, walk.data, built.robot_geoms) == pytest.approx(built.floor_z, abs=1e-9)
+    assert walk.data.qpos[built.servo_qpos] == pytest.approx(built.default_pose, abs=0.05)
+    env = gym.make("bsn/Walk-v0", model=str(QUADRUPED), default_pose=pose)
+    env.reset(seed=0)
+    assert hold(env)[0] == 1000  # and it stands there, as the search checked
+
+
 POGO = """<mujoco><compiler angle="{angle}"/><worldbody><body name="torso" pos="0 0 1"><freejoint/><geom type="sphere" size="0.1"/>
   <body><joint name="hip" axis="0 1 0" range="{range}"/><geom type="capsule" fromto="0 0 0 0.05 0 -0.4" size="0.04"/>
   </body></body></worldbody></mujoco>"""
@@ -672,11 +691,16 @@ def test_render_video_and_still(tmp_path):
     assert (tmp_path / "q.png").stat().st_size > 10_000 and (tmp_path / "q.gif").stat().st_size > 1000
 
 
-def test_the_still_of_bsn_draw_render_shows_the_settled_standing_pose():
-    """`bsn draw --render` draws the model in the pose a fresh MjData has (qpos0, no keyframe here): the
-    standing pose the search settled on the floor, not the zero pose."""
+def test_the_still_of_bsn_draw_render_shows_the_settled_standing_pose(tmp_path):
+    """`bsn draw --render` draws a task's robot in its start pose (the standing pose the search settled
+    on the floor), not in qpos0, the file's zero pose."""
+    from bsn.runs.video import scene_for
+
+    (tmp_path / "walk.yaml").write_text(suggest(urdf=QUADRUPED, task="walk", relative_to=tmp_path))
+    spec = bsn.load_spec(tmp_path / "walk.yaml")
+    model, pose = scene_for(spec)
     built = build(QUADRUPED, WalkTask())
-    data = mujoco.MjData(built.model)
-    assert data.qpos == pytest.approx(built.start_qpos)
-    assert data.qpos[built.servo_qpos] == pytest.approx(built.default_pose, abs=0.05)  # held near its targets
-    assert data.qpos[2] - built.floor_z == pytest.approx(built.standing_height)
+    assert pose == pytest.approx(built.start_qpos)
+    assert pose[built.servo_qpos] == pytest.approx(built.default_pose, abs=0.05)  # held near its targets
+    assert pose[2] - built.floor_z == pytest.approx(built.standing_height)
+    assert model.qpos0[2] != pytest.approx(pose[2])  # a fresh MjData's pose is not it: render_still is given it

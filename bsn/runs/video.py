@@ -117,8 +117,9 @@ def _write_video(out: Path, frames: list[np.ndarray], fps: int) -> None:
         imageio.mimwrite(out, frames, fps=fps, macro_block_size=8)
 
 
-def mujoco_model_for(spec):
-    """The compiled MjModel behind a spec's robot (env or MJCF)."""
+def scene_for(spec):
+    """The compiled MjModel behind a spec's robot (env or MJCF) and the pose to show it in: a bsn task's
+    start pose (for walk with servos, the settled standing pose), else None (keyframe 0 or qpos0)."""
     if spec.robot.env is not None:
         from bsn.robots.gym_model import make_env
 
@@ -126,25 +127,31 @@ def mujoco_model_for(spec):
         model = getattr(env.unwrapped, "model", None)
         if model is None:
             raise RenderError(f"{spec.robot.env} has no MuJoCo model to render")
-        return model
+        return model, None
     if spec.robot.task is not None or spec.robot.urdf is not None:  # the task's scene; a URDF through MuJoCo
         from bsn.tasks.model import build
 
         kind = "urdf" if spec.robot.urdf is not None else "mjcf"
-        return build(spec.resolve_path(spec.robot.urdf or spec.robot.mjcf), spec.robot.task, kind).model
+        built = build(spec.resolve_path(spec.robot.urdf or spec.robot.mjcf), spec.robot.task, kind)
+        return built.model, built.start_qpos
     from bsn.robots.mujoco_model import compile_mjcf
 
-    return compile_mjcf(spec.resolve_path(spec.robot.mjcf))
+    return compile_mjcf(spec.resolve_path(spec.robot.mjcf)), None
 
 
-def render_still(model, graph: StrategyGraph, width: int = 480, height: int = 480) -> np.ndarray:
-    """One image of the robot in its initial pose (keyframe 0 when there is one), bodies coloured by tactic."""
+def render_still(
+    model, graph: StrategyGraph, width: int = 480, height: int = 480, qpos: np.ndarray | None = None
+) -> np.ndarray:
+    """One image of the robot in `qpos`, else its initial pose (keyframe 0 when there is one), bodies
+    coloured by tactic."""
     import mujoco
 
     colour_by_tactic(model, graph)
     width, height = min(width, int(model.vis.global_.offwidth)), min(height, int(model.vis.global_.offheight))
     data = mujoco.MjData(model)
-    if model.nkey:
+    if qpos is not None:
+        data.qpos[:] = qpos
+    elif model.nkey:
         mujoco.mj_resetDataKeyframe(model, data, 0)
     mujoco.mj_forward(model, data)
     try:
@@ -164,8 +171,9 @@ def render_still(model, graph: StrategyGraph, width: int = 480, height: int = 48
     return image
 
 
-def draw_with_render(graph: StrategyGraph, model, out: Path) -> Path:
-    """A PNG: the strategy network beside a still of the robot coloured by the same tactics."""
+def draw_with_render(graph: StrategyGraph, model, out: Path, qpos: np.ndarray | None = None) -> Path:
+    """A PNG: the strategy network beside a still of the robot (in `qpos`, see render_still) coloured by
+    the same tactics."""
     import io
 
     import matplotlib
@@ -177,7 +185,7 @@ def draw_with_render(graph: StrategyGraph, model, out: Path) -> Path:
     from bsn.graph.draw import to_dot
 
     dag = mpimg.imread(io.BytesIO(to_dot(graph).pipe(format="png")), format="png")
-    still = render_still(model, graph)
+    still = render_still(model, graph, qpos=qpos)
     fig, (left, right) = plt.subplots(1, 2, figsize=(11, 5.5), dpi=110, gridspec_kw={"width_ratios": [1, 1]})
     left.imshow(dag)
     right.imshow(still)

@@ -72,8 +72,8 @@ class TaskEnv(MujocoEnv, utils.EzPickle):
 
     def simulate(self, action: np.ndarray) -> bool:
         """One control step; False when MuJoCo's simulation diverged in it. MuJoCo then resets the
-        data to qpos0 (the start pose), which would otherwise look like a healthy robot that has
-        jumped back to the start: a reward to exploit."""
+        data to qpos0 (the file's reference pose), which could otherwise look like a healthy robot that
+        has jumped: a reward to exploit."""
         before = [self.data.warning[w].number for w in _DIVERGED]
         self.do_simulation(action, self.frame_skip)
         return all(self.data.warning[w].number == n for w, n in zip(_DIVERGED, before, strict=True))

@@ -415,7 +415,8 @@ def drop_onto_floor(model, data, qpos: np.ndarray, base_joint: int, floor_z: flo
     qpos[model.jnt_qposadr[base_joint] + 2] += floor_z - lowest_point(model, data, geoms)
 
 
-SETTLE_SECONDS = 1.0  # simulated time the standing pose is held before it counts as standing
+SETTLE_SECONDS = 1.0  # simulated time the standing pose is held to find where the robot comes to rest
+CHECK_SECONDS = 3.0  # then held again from that rest: it stands if it is still up after this
 MIN_SETTLED_HEIGHT = 0.7  # the base may sink to this fraction of its height as dropped, no lower
 MIN_SETTLED_UPRIGHT = 0.9  # cosine of the base's tilt after settling (about 25 degrees)
 # Default kp = this x the robot's weight x its standing height, per radian: the torque a joint needs to
@@ -434,8 +435,9 @@ def _stand(built: TaskModel, task: WalkTask, path: Path, keyframe: bool) -> None
     pose (task default_pose, else keyframe 0), or for a model with neither the zero pose clipped into
     the joints' ranges and then poses STANDING_CANDIDATES of the way from it to the middle of each
     joint's range (legs folded towards a crouch); each dropped onto the floor and held by the servos
-    at zero action for SETTLE_SECONDS. The first that stays up (base height and uprightness) is
-    settled into the start pose. Raises RobotModelError when none does."""
+    at zero action for SETTLE_SECONDS, where it comes to rest is the candidate start pose, which is held
+    again from rest for CHECK_SECONDS. The first that stays up through both (base height and
+    uprightness) is the start pose. Raises RobotModelError when none does."""
     model = built.model
     joints = model.actuator_trnid[:, 0]
     qadr, dadr = model.jnt_qposadr[joints], model.jnt_dofadr[joints]
@@ -456,7 +458,7 @@ def _stand(built: TaskModel, task: WalkTask, path: Path, keyframe: bool) -> None
                 f"{path}: task.default_pose: {joint} = {angle} is outside the joint's range [{low[i]}, {high[i]}]"
             )
         zero[i] = angle
-    middle = np.where(limited, (low + high) / 2, zero)
+    middle = np.where(limited, (model.jnt_range[joints, 0] + model.jnt_range[joints, 1]) / 2, zero)  # no inf - inf
     fractions = (0.0,) if given or keyframe else STANDING_CANDIDATES
     source = "task.default_pose" if given else "keyframe 0" if keyframe else "the zero pose clipped into range"
     tried, poses = [], []
@@ -475,11 +477,11 @@ def _stand(built: TaskModel, task: WalkTask, path: Path, keyframe: bool) -> None
                 if fraction == 0
                 else f"{source}, moved {fraction:.0%} of the way to the middle of each joint's range"
             )
-            model.qpos0[:] = outcome
             return
         tried.append(outcome)
     raise RobotModelError(
-        f"{path}: no standing pose for walk from {source}: held by PD servos at zero action for {SETTLE_SECONDS:g} s, "
+        f"{path}: no standing pose for walk from {source}: held by PD servos at zero action for "
+        f"{SETTLE_SECONDS:g} s, then {CHECK_SECONDS:g} s more from where it came to rest, "
         + "; ".join(tried)
         + ". Give task.default_pose {JOINT: angle} (a pose it stands in), a higher task.stiffness, or "
         "task.actuation: torque"
@@ -512,24 +514,32 @@ def _settle(built: TaskModel, task: WalkTask, pose: np.ndarray) -> np.ndarray | 
     model.actuator_gainprm[:, 0] = kp * task.action_scale
     model.actuator_biasprm[:, :3] = np.stack([kp * pose, np.full_like(pose, -kp), np.full_like(pose, -kv)], axis=1)
     model.actuator_ctrlrange[:] = [-1.0, 1.0]
-    data.qpos[:], data.qvel[:], data.ctrl[:] = qpos, 0.0, 0.0
     up_in_base = _rotation(qpos[base + 3 : base + 7]).T @ np.array([0.0, 0.0, 1.0])
-    for _ in range(max(1, round(SETTLE_SECONDS / model.opt.timestep))):
-        mujoco.mj_step(model, data)
-    height = float(data.qpos[base + 2] - built.floor_z)
-    upright = float((_rotation(data.qpos[base + 3 : base + 7]) @ up_in_base)[2])
     pose_text = "[" + ", ".join(f"{a:.2f}" for a in pose) + "]"
-    if not np.isfinite(data.qpos).all():
-        return f"pose {pose_text}: the simulation diverged (kp {kp:.3g})"
-    if height < MIN_SETTLED_HEIGHT * dropped or upright < MIN_SETTLED_UPRIGHT:
-        return (
-            f"pose {pose_text} (kp {kp:.3g}, kv {kv:.3g}): the base sank from {dropped:.3f} m to {height:.3f} m "
-            f"and tilted to cos {upright:.2f}"
-        )
-    settled = data.qpos.copy()
-    settled[base : base + 2] = qpos[base : base + 2]  # back over the start point
-    drop_onto_floor(model, data, settled, free, built.floor_z, built.robot_geoms)
-    return settled
+    gains = f"kp {kp:.3g}, kv {kv:.3g}"
+    # Held once from the drop to find where it comes to rest (the start pose), then again from that rest
+    # pose at zero velocity for longer, as every episode starts: a robot that only topples slowly (a
+    # humanoid on straight legs) is still up after the first hold, not after the second.
+    rest = None
+    for seconds in (SETTLE_SECONDS, CHECK_SECONDS):
+        data.qpos[:], data.qvel[:], data.ctrl[:] = qpos if rest is None else rest, 0.0, 0.0
+        for _ in range(max(1, round(seconds / model.opt.timestep))):
+            mujoco.mj_step(model, data)
+        height = float(data.qpos[base + 2] - built.floor_z)
+        upright = float((_rotation(data.qpos[base + 3 : base + 7]) @ up_in_base)[2])
+        if not np.isfinite(data.qpos).all():
+            return f"pose {pose_text}: the simulation diverged (kp {kp:.3g})"
+        if height < MIN_SETTLED_HEIGHT * dropped or upright < MIN_SETTLED_UPRIGHT:
+            when = "" if rest is None else f" {seconds:g} s after a restart from where it had come to rest"
+            return (
+                f"pose {pose_text} ({gains}): the base sank from {dropped:.3f} m to {height:.3f} m "
+                f"and tilted to cos {upright:.2f}{when}"
+            )
+        if rest is None:
+            rest = data.qpos.copy()
+            rest[base : base + 2] = qpos[base : base + 2]  # back over the start point
+            drop_onto_floor(model, data, rest, free, built.floor_z, built.robot_geoms)
+    return rest
 
 
 def _rotation(quat: np.ndarray) -> np.ndarray:
@@ -683,7 +693,8 @@ def _finish(model, path, name, start, base, effector, added_floor) -> TaskModel:
     if name != "walk" and added_floor and len(geoms):  # a fixed robot stands on the floor, or above it
         built.floor_z = min(0.0, lowest_point(model, data, geoms))
         model.geom_pos[floor, 2] = built.floor_z
-    model.qpos0[:] = qpos  # mj_resetData and stills start from the start pose
+    # model.qpos0 stays the file's: MuJoCo measures every hinge and slide from it (q - qpos0 is the
+    # joint's displacement), so setting it to the start pose would move the robot's reference config.
     if len(robot):
         _place_camera(model, data, robot, base_id)
     return built
