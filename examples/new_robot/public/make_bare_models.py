@@ -9,7 +9,8 @@ keyframe; these are made that way, so that bsn's walk task has to drive them its
 <actuator>, <keyframe>, <sensor> and the actuator defaults (<position>, <motor>, <general>), every
 joint's actuatorfrcrange, the solver settings tuned for MJX (one solver iteration), every mesh (asset and geom: the wheel has no mesh files) and the compiler's
 meshdir. Collision shapes, masses, inertias, joint ranges, damping and armature stay as they are.
-Written next to this script as go1.xml and spot.xml (not committed: run this to make them).
+Written next to this script as go1.xml, spot.xml, berkeley_humanoid.xml and h1.xml (not committed:
+run this to make them).
 """
 
 from __future__ import annotations
@@ -22,6 +23,9 @@ from pathlib import Path
 ROBOTS = {  # output name -> the MJCF inside the wheel (with collision geoms on the legs and trunk)
     "go1.xml": "mujoco_playground/_src/locomotion/go1/xmls/go1_mjx_fullcollisions.xml",
     "spot.xml": "mujoco_playground/_src/locomotion/spot/xmls/spot_mjx.xml",
+    # humanoid scale (collision geoms on the feet only, as the wheel has them)
+    "berkeley_humanoid.xml": "mujoco_playground/_src/locomotion/berkeley_humanoid/xmls/berkeley_humanoid_mjx_feetonly.xml",
+    "h1.xml": "mujoco_playground/_src/locomotion/h1/xmls/h1_mjx_feetonly.xml",
 }
 DROPPED_SECTIONS = ("actuator", "keyframe", "sensor")
 DROPPED_DEFAULTS = ("position", "motor", "general", "velocity", "intvelocity")
