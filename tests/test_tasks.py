@@ -1,5 +1,6 @@
 """Robots from model files as training environments (bsn.tasks): walk and reach."""
 
+import json
 import os
 import re
 import subprocess
@@ -657,7 +658,26 @@ def test_a_run_records_what_walk_derived_and_refuses_to_resume_where_the_code_no
         resume(stopped.run_dir, **quiet)
     assert (tmp_path / "run" / "config.json").read_text() == before
     monkeypatch.undo()
+    # A run made before bsn recorded this (and before 046f85e stopped moving qpos0) trained a shifted robot.
+    config = json.loads(before)
+    (tmp_path / "run" / "config.json").write_text(json.dumps({k: v for k, v in config.items() if k != "task_derived"}))
+    with pytest.raises(TrainingError, match="trained before commit 046f85e"):
+        resume(stopped.run_dir, **quiet)
+    (tmp_path / "run" / "config.json").write_text(before)
     assert resume(stopped.run_dir, should_stop=lambda: False, **quiet).step == 300
+
+
+def test_which_robots_the_qpos0_defect_shifted_and_how_recorded_task_values_compare():
+    from bsn.training.trainer import derived_changes
+
+    assert gym.make("bsn/Walk-v0", model=str(QUADRUPED)).unwrapped.shifted_before_046f85e()  # settled pose off zero
+    assert not quadruped().unwrapped.shifted_before_046f85e()  # motors from the zero pose: qpos0 was the start
+    recorded = {"joint_reference": "file", "frame_skip": 10, "forward_weight": 2.5, "healthy_z": [0.2, 0.8], "x": None}
+    assert derived_changes(recorded, {**recorded, "forward_weight": 2.5 * (1 + 1e-8), "new_key": 1}) == ""
+    changed = derived_changes(recorded, {**recorded, "healthy_z": [0.2, 0.9], "frame_skip": 12, "x": 1.0})
+    assert changed.count("when it started") == 3 and "healthy_z [0.2, 0.8] when it started, [0.2, 0.9] now" in changed
+    assert derived_changes(recorded, {}).count("None now") == 4  # "x" was None and is None: not a change
+    assert derived_changes(None, recorded) == ""
 
 
 def test_render_video_and_still(tmp_path):

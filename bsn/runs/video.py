@@ -127,7 +127,8 @@ def scene_for(spec):
         model = getattr(env.unwrapped, "model", None)
         if model is None:
             raise RenderError(f"{spec.robot.env} has no MuJoCo model to render")
-        return model, None
+        built = getattr(env.unwrapped, "built", None)  # bsn's own task envs, registered as bsn/Walk-v0, ...
+        return model, (built.start_qpos if built is not None else None)
     if spec.robot.task is not None or spec.robot.urdf is not None:  # the task's scene; a URDF through MuJoCo
         from bsn.tasks.model import build
 

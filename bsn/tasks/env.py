@@ -16,9 +16,7 @@ from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 from gymnasium.spaces import Box
 
 from bsn.spec.tasks import task_params
-from bsn.tasks.model import CAMERA, MOVING_JOINTS, TaskModel, build
-
-_DIVERGED = (mujoco.mjtWarning.mjWARN_BADQACC, mujoco.mjtWarning.mjWARN_BADQVEL, mujoco.mjtWarning.mjWARN_BADQPOS)
+from bsn.tasks.model import CAMERA, DIVERGED_WARNINGS, MOVING_JOINTS, TaskModel, build
 
 
 class TaskEnv(MujocoEnv, utils.EzPickle):
@@ -61,6 +59,7 @@ class TaskEnv(MujocoEnv, utils.EzPickle):
         ranges = self.model.jnt_range[hinges]
         self._qpos_low = np.where(limited, ranges[:, 0], -np.inf)
         self._qpos_high = np.where(limited, ranges[:, 1], np.inf)
+        self.init_qpos = self.built.start_qpos.copy()  # Gymnasium's name for the start pose (reset uses bsn's own)
         self._prepare()
         self.observation_space = Box(-np.inf, np.inf, shape=self._get_obs().shape, dtype=np.float64)
 
@@ -74,9 +73,9 @@ class TaskEnv(MujocoEnv, utils.EzPickle):
         """One control step; False when MuJoCo's simulation diverged in it. MuJoCo then resets the
         data to qpos0 (the file's reference pose), which could otherwise look like a healthy robot that
         has jumped: a reward to exploit."""
-        before = [self.data.warning[w].number for w in _DIVERGED]
+        before = [self.data.warning[w].number for w in DIVERGED_WARNINGS]
         self.do_simulation(action, self.frame_skip)
-        return all(self.data.warning[w].number == n for w, n in zip(_DIVERGED, before, strict=True))
+        return all(self.data.warning[w].number == n for w, n in zip(DIVERGED_WARNINGS, before, strict=True))
 
     def control_cost(self, action: np.ndarray) -> float:
         """ctrl_cost_weight times the squared actions, each scaled to [-1, 1] over its control range."""
@@ -94,10 +93,16 @@ class TaskEnv(MujocoEnv, utils.EzPickle):
     def _prepare(self) -> None:
         """What a task reads from its built model once, before the first observation."""
 
+    def shifted_before_046f85e(self) -> bool:
+        """Would bsn up to commit 046f85e have shifted this robot? It set model.qpos0 to the start pose, and
+        MuJoCo measures hinges and slides from qpos0, so any start pose off the file's zero moved the robot."""
+        return not np.allclose(self.built.start_qpos[self._noisy_qpos], self.model.qpos0[self._noisy_qpos], atol=1e-9)
+
     def derived(self) -> dict:
         """The values this env computed from the model where the task's parameters left them to bsn
         (config.json records them, so a resume can check that the code still derives the same)."""
-        return {"frame_skip": int(self.frame_skip)}
+        # joint_reference: joints are measured from the file's qpos0 (bsn before 046f85e moved it)
+        return {"joint_reference": "file", "frame_skip": int(self.frame_skip)}
 
     def _get_obs(self) -> np.ndarray:
         raise NotImplementedError

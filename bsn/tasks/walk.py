@@ -18,7 +18,7 @@ Where it differs, and why:
 - the control cost scales each action to [-1, 1] over its control range first (bsn's motors
   have range [-1, 1], so for them it is Ant's cost; an MJCF's position actuators are not
   penalised for their offset).
-- a step in which MuJoCo's simulation diverges (it then resets the robot to its start pose)
+- a step in which MuJoCo's simulation diverges (it then resets the robot to qpos0, the file's pose)
   ends the episode with no forward or healthy reward.
 - `actuation: position` (the default for a model without actuators, as legged_gym, Isaac Lab and
   MuJoCo Playground drive legs): each action is a joint target around the standing pose, tracked by
@@ -91,7 +91,7 @@ class WalkEnv(TaskEnv):
     def step(self, action):
         x_before = float(self.data.qpos[self._base])
         stable = self.simulate(action)
-        # Diverged: MuJoCo put the robot back at its start; no forward reward for that jump, and the end.
+        # Diverged: MuJoCo put the robot back in the file's pose (qpos0); no forward reward for that jump, and the end.
         x_velocity = (float(self.data.qpos[self._base]) - x_before) / self.dt if stable else 0.0
         healthy = stable and self.is_healthy
         forward = self.forward_weight * x_velocity

@@ -437,17 +437,45 @@ def task_derived(env) -> dict:
 
 
 def derived_changes(recorded: dict | None, now: dict) -> str:
-    """The task values a run recorded that the code now derives otherwise, in words ("" when none;
-    a run made before they were recorded is not checked)."""
-    if not recorded:
-        return ""
+    """The task values a run recorded that the code now derives otherwise, in words ("" when none).
+    Numbers match to 1e-6 relative: they come out of a contact simulation."""
     changes = []
-    for key, was in recorded.items():
+    for key, was in (recorded or {}).items():
         new = now.get(key)
-        same = new is not None and np.shape(was) == np.shape(new) and np.allclose(was, new, rtol=1e-9, atol=1e-12)
+        try:
+            same = was == new or (
+                new is not None
+                and np.shape(was) == np.shape(new)
+                and bool(np.allclose(np.asarray(was, float), np.asarray(new, float), rtol=1e-6, atol=1e-9))
+            )
+        except (TypeError, ValueError):  # not numbers: equal or not, as compared above
+            same = False
         if not same:
             changes.append(f"{key} {was} when it started, {new} now")
     return "; ".join(changes)
+
+
+def _unresumable_task(run_dir: Path, config: dict, env) -> str:
+    """Why a run's task env cannot continue it exactly ("" when it can)."""
+    recorded = config.get("task_derived")
+    if recorded is None and not task_derived(env):
+        return ""  # a Gymnasium env
+    if (recorded or {}).get("joint_reference") != "file":  # made before commit 046f85e fixed qpos0
+        shifted = getattr(env.unwrapped, "shifted_before_046f85e", None)
+        if callable(shifted) and shifted():
+            return (
+                f"{run_dir} was trained before commit 046f85e, when bsn moved MuJoCo's qpos0 to the start pose: "
+                "its robot stood in the file's zero pose with its joint ranges shifted, a different robot from "
+                "the one this version builds. Train it again as a new run"
+            )
+    changed = derived_changes(recorded, task_derived(env))
+    if changed:
+        return (
+            f"{run_dir} cannot resume exactly: this version of bsn derives its task differently ({changed}). "
+            "Name the run's values in a copy of its spec.yaml and train that as a new run, or resume with the "
+            "bsn and mujoco versions in its versions.json"
+        )
+    return ""
 
 
 def planned_updates(cfg, total_steps: int, from_step: int = 0) -> int:
@@ -533,15 +561,11 @@ def resume(
         on_eval=on_eval,
         should_stop=should_stop,
     )
-    changed = derived_changes(config.get("task_derived"), task_derived(trainer.env))
-    if changed:
+    refused = _unresumable_task(run_dir, config, trainer.env)
+    if refused:
         trainer.env.close()
         trainer.eval_env.close()
-        raise TrainingError(
-            f"{run_dir} cannot resume exactly: this version of bsn derives its task differently ({changed}). "
-            "Name the run's values in a copy of its spec.yaml and train that as a new run, or resume with the "
-            "bsn version in its versions.json"
-        )
+        raise TrainingError(refused)
     try:
         trainer.load_checkpoint(state)
     except (RuntimeError, KeyError, ValueError) as exc:  # e.g. a checkpoint of other network sizes
