@@ -387,6 +387,25 @@ def test_a_robot_that_cannot_stand_under_the_pd_hold_is_refused_with_what_was_tr
     assert str(err.value).count("pose [") == 1
 
 
+STILT = """<mujoco><worldbody><body name="torso" pos="0 0 1.2"><freejoint/>
+  <geom type="sphere" size="0.1" mass="10" pos="0.03 0 0"/>
+  <body name="leg"><joint name="hip" axis="0 1 0" range="-1 1"/><geom type="capsule" fromto="0 0 0 0 0 -1" size="0.02" mass="0.5"/>
+  <geom type="box" size="0.05 0.05 0.01" pos="0 0 -1" mass="0.5"/></body></body></worldbody></mujoco>"""
+
+
+def test_a_robot_that_only_topples_slowly_is_refused_by_the_hold_from_rest(tmp_path, monkeypatch):
+    """A 1 m stilt with its weight off-centre is still up after the 1 s hold and down before 3 s more, as a
+    humanoid on straight legs (H1) is: only the second hold, from rest as an episode starts, tells."""
+    import bsn.tasks.model as task_model
+
+    path = tmp_path / "stilt.xml"
+    path.write_text(STILT)
+    with pytest.raises(RobotModelError, match="3 s after a restart from where it had come to rest"):
+        build(path, WalkTask(stiffness=5000))
+    monkeypatch.setattr(task_model, "CHECK_SECONDS", 1e-9)  # the first hold alone lets it through
+    assert build(path, WalkTask(stiffness=5000)).standing_source == "the zero pose clipped into range"
+
+
 def test_a_model_with_its_own_actuators_keeps_them_and_refuses_an_actuation(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the fixture's mesh file is missing, on purpose
