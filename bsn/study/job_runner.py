@@ -8,7 +8,6 @@ import time
 from pathlib import Path
 
 from bsn.machine import cpu_model
-from bsn.storage import checkpoint
 from bsn.storage.run_dir import RunDir, package_versions
 from bsn.study.evaluations import SEGMENT_SEPARATORS
 from bsn.study.jobs import Job
@@ -93,9 +92,15 @@ def _run_bsn(job: Job, run_dir: Path, clear_evals_after, record) -> str:
     `clear_evals_after(step)` drops the recorded evaluations a resumed run will make again."""
     from bsn.training.trainer import resume, train
 
-    if _resumable(job):
-        clear_evals_after(checkpoint.step_of(RunDir(run_dir).checkpoints()[-1]))
-        result = resume(run_dir, progress=False, log=lambda *_: None, on_eval=record, should_stop=stop_asked)
+    if _resumable(job):  # the evaluations after the checkpoint are dropped only once resume can go on
+        result = resume(
+            run_dir,
+            progress=False,
+            log=lambda *_: None,
+            on_eval=record,
+            should_stop=stop_asked,
+            on_resume=clear_evals_after,
+        )
     else:
         if run_dir.exists():
             import shutil

@@ -511,9 +511,11 @@ def resume(
     log: Callable[[str], None] = print,
     on_eval: Callable[[dict], None] | None = None,
     should_stop: Callable[[], bool] | None = None,
+    on_resume: Callable[[int], None] | None = None,
 ) -> TrainResult:
     """Continue a run from its newest checkpoint, exactly where it stopped (`on_eval`, `should_stop`:
-    as in `train`)."""
+    as in `train`). `on_resume(step)` is called once every check has passed, before training goes on
+    from the checkpoint's step (bsn compare drops the evaluations recorded after it there)."""
     run_dir = Path(run_dir)
     try:
         spec, config = RunDir(run_dir).spec()
@@ -573,5 +575,7 @@ def resume(
     config["runtime"] = runtime.as_dict()
     config.setdefault("runtime_history", []).append({"from_step": at, **runtime.as_dict()})
     trainer.files.write_config(config)
+    if on_resume is not None:
+        on_resume(trainer.step)
     log(f"resuming {spec.name} at step {trainer.step} of {total} -> {run_dir}")
     return trainer.run(log)
