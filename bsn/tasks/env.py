@@ -16,7 +16,7 @@ from gymnasium.envs.mujoco.mujoco_env import MujocoEnv
 from gymnasium.spaces import Box
 
 from bsn.spec.tasks import task_params
-from bsn.tasks.model import CAMERA, DIVERGED_WARNINGS, MOVING_JOINTS, TaskModel, build
+from bsn.tasks.model import CAMERA, MOVING_JOINTS, TaskModel, build, divergences
 
 
 class TaskEnv(MujocoEnv, utils.EzPickle):
@@ -73,9 +73,9 @@ class TaskEnv(MujocoEnv, utils.EzPickle):
         """One control step; False when MuJoCo's simulation diverged in it. MuJoCo then resets the
         data to qpos0 (the file's reference pose), which could otherwise look like a healthy robot that
         has jumped: a reward to exploit."""
-        before = [self.data.warning[w].number for w in DIVERGED_WARNINGS]
+        before = divergences(self.data)
         self.do_simulation(action, self.frame_skip)
-        return all(self.data.warning[w].number == n for w, n in zip(DIVERGED_WARNINGS, before, strict=True))
+        return divergences(self.data) == before
 
     def control_cost(self, action: np.ndarray) -> float:
         """ctrl_cost_weight times the squared actions, each scaled to [-1, 1] over its control range."""

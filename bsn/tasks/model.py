@@ -421,6 +421,13 @@ DIVERGED_WARNINGS = (
     mujoco.mjtWarning.mjWARN_BADQVEL,
     mujoco.mjtWarning.mjWARN_BADQPOS,
 )
+
+
+def divergences(data: mujoco.MjData) -> int:
+    """How often MuJoCo's simulation of `data` has diverged so far (it then resets the data to qpos0 and goes on)."""
+    return sum(data.warning[w].number for w in DIVERGED_WARNINGS)
+
+
 SETTLE_SECONDS = 1.0  # simulated time the standing pose is held to find where the robot comes to rest
 CHECK_SECONDS = 3.0  # then held again from that rest: it stands if it is still up after this
 MIN_SETTLED_HEIGHT = 0.7  # the base may sink to this fraction of its height as dropped, no lower
@@ -529,16 +536,13 @@ def _settle(built: TaskModel, task: WalkTask, pose: np.ndarray) -> np.ndarray | 
     rest = None
     for seconds in (SETTLE_SECONDS, CHECK_SECONDS):
         data.qpos[:], data.qvel[:], data.ctrl[:] = qpos if rest is None else rest, 0.0, 0.0
-        diverged_before = sum(data.warning[w].number for w in DIVERGED_WARNINGS)
+        diverged_before = divergences(data)
         for _ in range(max(1, round(seconds / model.opt.timestep))):
             mujoco.mj_step(model, data)
         height = float(data.qpos[base + 2] - built.floor_z)
         upright = float((_rotation(data.qpos[base + 3 : base + 7]) @ up_in_base)[2])
         # MuJoCo resets a diverged simulation to qpos0 and goes on: its warnings, not qpos, tell.
-        if (
-            sum(data.warning[w].number for w in DIVERGED_WARNINGS) != diverged_before
-            or not np.isfinite(data.qpos).all()
-        ):
+        if divergences(data) != diverged_before or not np.isfinite(data.qpos).all():
             return f"pose {pose_text}: the simulation diverged ({gains})"
         if height < MIN_SETTLED_HEIGHT * dropped or upright < MIN_SETTLED_UPRIGHT:
             when = "" if rest is None else f" {seconds:g} s after a restart from where it had come to rest"

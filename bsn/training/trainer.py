@@ -457,8 +457,8 @@ def derived_changes(recorded: dict | None, now: dict) -> str:
 
 def _unresumable_task(run_dir: Path, config: dict, env) -> str:
     """Why a run's task env cannot continue it exactly ("" when it can)."""
-    recorded = config.get("task_derived")
-    if recorded is None and not task_derived(env):
+    recorded, now = config.get("task_derived"), task_derived(env)
+    if recorded is None and not now:
         return ""  # a Gymnasium env
     if (recorded or {}).get("joint_reference") != "file":  # made before commit 046f85e fixed qpos0
         shifted = getattr(env.unwrapped, "shifted_before_046f85e", None)
@@ -468,7 +468,7 @@ def _unresumable_task(run_dir: Path, config: dict, env) -> str:
                 "its robot stood in the file's zero pose with its joint ranges shifted, a different robot from "
                 "the one this version builds. Train it again as a new run"
             )
-    changed = derived_changes(recorded, task_derived(env))
+    changed = derived_changes(recorded, now)
     if changed:
         return (
             f"{run_dir} cannot resume exactly: this version of bsn derives its task differently ({changed}). "
