@@ -82,19 +82,27 @@ def test_same_seed_gives_identical_metrics(write_spec, tmp_path):
 
 
 @pytest.mark.parametrize(
-    "compiled, algorithm, stop_at",
-    [(False, "sac", 220), (True, "sac", 220), (False, "crossq", 220), (False, "crossq", 249)],
-    ids=["eager", "compiled", "crossq", "crossq-before-a-log-step"],
+    "compiled, algorithm, stop_at, noise_beta",
+    [
+        (False, "sac", 220, 0),
+        (True, "sac", 220, 0),
+        (False, "crossq", 220, 0),
+        (False, "crossq", 249, 0),
+        (False, "crossq", 220, 1),
+    ],
+    ids=["eager", "compiled", "crossq", "crossq-before-a-log-step", "pink-noise"],
 )
 def test_interrupted_and_resumed_equals_straight_through(
-    write_spec, tmp_path, monkeypatch, compiled, algorithm, stop_at
+    write_spec, tmp_path, monkeypatch, compiled, algorithm, stop_at, noise_beta
 ):
     """CrossQ also carries across the stop its batch-renorm statistics with their pass count (a warm-up
     of 50 passes, so the renorm correction is on when it stops), the policy-delay counter (121 updates,
     steps 100-220, by a stop at 220: a counter restarted at 0 would shift the actor steps by one) and
     the last actor step's metrics (a stop at 249, after the 150th update, an actor step: step 250's row
-    logs update 151, which has none, and reports the 150th's)."""
+    logs update 151, which has none, and reports the 150th's). Colored exploration noise carries its
+    episode's sequence and its generator (a stop at 220 is mid-episode and mid-sequence)."""
     overrides = (["train.compile=true"] if compiled else []) + [f"train.algorithm={algorithm}"]
+    overrides.append(f"train.exploration_noise_beta={noise_beta}")
     if algorithm == "crossq":
         overrides.append("train.batch_renorm={warmup_steps: 50}")
     messages = []
@@ -422,3 +430,25 @@ def test_a_bad_override_is_refused_even_where_an_option_replaces_it(write_spec, 
     with pytest.raises(TrainingError, match=r"train.total_steps: Input should be greater than 0 \(got 0\)"):
         train(write_spec(TINY, "tiny.yaml"), steps=110, overrides=["train.total_steps=0"], run_dir=tmp_path / "r")
     assert not (tmp_path / "r").exists()
+
+
+def lag1_correlation_within_episodes(state: dict, first: int) -> float:
+    """Mean over action dimensions of the correlation of consecutive actions, pairs inside one episode
+    from transition `first` on (the policy's, after the uniform warm-up)."""
+    actions, dones = state["buffer"]["action"][first:], state["buffer"]["done"][first:].flatten()
+    same_episode = dones[:-1] == 0
+    a, b = actions[:-1][same_episode], actions[1:][same_episode]
+    return float(torch.stack([torch.corrcoef(torch.stack([a[:, i], b[:, i]]))[0, 1] for i in range(a.shape[1])]).mean())
+
+
+def test_red_exploration_noise_makes_the_policys_actions_persist_in_time(write_spec, tmp_path):
+    """With the same untrained-ish policy, white noise draws every step's action afresh; red noise
+    (beta 2) keeps pushing each joint the same way for many steps. Measured on the buffer's actions."""
+    correlation = {}
+    for beta in (0, 2):
+        run = run_tiny(
+            write_spec, tmp_path, f"beta{beta}", steps=300, overrides=[f"train.exploration_noise_beta={beta}"]
+        )
+        state = checkpoint.load(RunDir(run.run_dir).checkpoints()[-1])
+        correlation[beta] = lag1_correlation_within_episodes(state, first=100)
+    assert correlation[2] > 0.6 and correlation[2] > correlation[0] + 0.3, correlation

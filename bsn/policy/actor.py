@@ -329,12 +329,13 @@ class FactorizedActor(nn.Module):
         return ActorOutput(actions, node_lp.sum(0), node_lp)
 
     @torch.no_grad()
-    def act(self, obs: torch.Tensor, deterministic: bool = True) -> torch.Tensor:
-        """Normalised actions [B, A] for acting: the means (deterministic) or a sample.
+    def act(self, obs: torch.Tensor, deterministic: bool = True, noise: torch.Tensor | None = None) -> torch.Tensor:
+        """Normalised actions [B, A] for acting: the means (deterministic) or a sample (drawn with
+        `noise`'s standard-normal values [B, A] where given, e.g. colored exploration noise).
 
         Always float32: bf16 pays only in the update's large batched matmuls; for a few observations
         its casts cost more than they save, and the float32 master weights are the policy."""
-        return self._run(obs, deterministic=deterministic, with_log_prob=False, full_precision=True)[0]
+        return self._run(obs, deterministic=deterministic, with_log_prob=False, noise=noise, full_precision=True)[0]
 
     def to_env(self, normalised: torch.Tensor) -> torch.Tensor:
         return self.centre + self.half_range * normalised

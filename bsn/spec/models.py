@@ -220,6 +220,15 @@ class TrainConfig(_Strict):
     random_steps: Annotated[int, Field(ge=0)] = Field(
         5_000, description="Steps of uniformly random actions before the policy acts."
     )
+    exploration_noise_beta: Number = Field(
+        0.0,
+        ge=0,
+        le=2,
+        description="Colour of the actor's exploration noise in time (bsn/training/exploration.py): 0 white, "
+        "independent draws at every step (SAC's); 1 pink, 2 red: each action's noise drawn for a whole "
+        "episode with power 1/f^beta, so that a joint keeps being pushed the same way for many steps "
+        "(Eberhard et al. 2023). The policy's log-probabilities and the update do not change.",
+    )
     learning_starts: Annotated[int, Field(ge=1)] = Field(
         5_000, description="Transitions collected before gradient updates begin."
     )

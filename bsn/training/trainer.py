@@ -31,6 +31,7 @@ from bsn.training import runtime as runtimes
 from bsn.training.agent import BSACAgent
 from bsn.training.buffer import ReplayBuffer
 from bsn.training.evaluation import EVAL_SEED_OFFSET, evaluate, evaluation_record, evaluation_row
+from bsn.training.exploration import ColoredNoise
 from bsn.training.progress import Progress
 from bsn.training.signals import HeldSignals
 
@@ -87,6 +88,10 @@ class Trainer:
         capacity = max(min(self.cfg.buffer_size, total_steps), min_buffer_capacity)
         self.buffer = ReplayBuffer(capacity, obs_dim, self.graph.action_dim, seed=seed, device=self.device)
         self.rng = np.random.default_rng(seed)  # random warm-up actions
+        self.noise = None  # white exploration noise: the actor draws it
+        if self.cfg.exploration_noise_beta > 0:
+            length = self.env.spec.max_episode_steps if self.env.spec is not None else None
+            self.noise = ColoredNoise(self.cfg.exploration_noise_beta, self.graph.action_dim, length or 1000, seed + 1)
         self.step = self.episodes = self.updates = 0
         self.wall_time = 0.0
         self.obs, _ = self.env.reset(seed=seed)
@@ -173,7 +178,8 @@ class Trainer:
             action = self.rng.uniform(-1.0, 1.0, self.graph.action_dim).astype(np.float32)
         else:
             obs = torch.as_tensor(self.obs, dtype=torch.float32, device=self.device).unsqueeze(0)
-            action = self.agent.actor.act(obs, deterministic=False)[0].cpu().numpy()
+            eps = None if self.noise is None else torch.as_tensor(self.noise.sample(), dtype=torch.float32)[None]
+            action = self.agent.actor.act(obs, deterministic=False, noise=eps)[0].cpu().numpy()
         env_action = self._centre + self._half_range * action  # actor.to_env, in NumPy (once per step)
         next_obs, reward, terminated, truncated, _ = self.env.step(env_action)
         # Bootstrap through time-limit truncation (the state is not terminal) unless the preset says otherwise.
@@ -187,6 +193,8 @@ class Trainer:
             self.episodes += 1
             self.episode_return, self.episode_length = 0.0, 0
             next_obs, _ = self.env.reset()
+            if self.noise is not None:
+                self.noise.reset()  # each episode its own noise sequences
         self.obs = next_obs
 
     def _learning(self) -> bool:
@@ -303,6 +311,7 @@ class Trainer:
             "torch_rng": torch.get_rng_state(),
             **({"cuda_rng": torch.cuda.get_rng_state()} if self.device.type == "cuda" else {}),
             "np_rng": self.rng.bit_generator.state,
+            **({"exploration_noise": self.noise.state_dict()} if self.noise is not None else {}),
             "env": envs.snapshot(self.env),
             "obs": torch.as_tensor(self.obs),
             "episode": [self.episode_return, self.episode_length],
@@ -321,6 +330,8 @@ class Trainer:
         if self.device.type == "cuda" and "cuda_rng" in state:
             torch.cuda.set_rng_state(state["cuda_rng"])
         self.rng.bit_generator.state = state["np_rng"]
+        if self.noise is not None and "exploration_noise" in state:
+            self.noise.load_state_dict(state["exploration_noise"])
         self.step, self.episodes, self.updates = int(state["step"]), int(state["episodes"]), int(state["updates"])
         self.wall_time = float(state["wall_time"])
         exact = envs.restore(self.env, state["env"])
