@@ -535,6 +535,7 @@ def _settle(built: TaskModel, task: WalkTask, pose: np.ndarray) -> np.ndarray | 
     # humanoid on straight legs) is still up after the first hold, not after the second.
     rest = None
     for seconds in (SETTLE_SECONDS, CHECK_SECONDS):
+        mujoco.mj_resetData(model, data)  # no solver warm start or time carried over: an episode's reset
         data.qpos[:], data.qvel[:], data.ctrl[:] = qpos if rest is None else rest, 0.0, 0.0
         diverged_before = divergences(data)
         for _ in range(max(1, round(seconds / model.opt.timestep))):
