@@ -22,6 +22,7 @@ from bsn.graph.suggest import suggest
 from bsn.robots.urdf_model import load_urdf
 from bsn.spec.tasks import ReachTask, WalkTask
 from bsn.tasks.model import build, lowest_point
+from bsn.tasks.walk import speed_band
 from bsn.training import envs
 from bsn_cli.main import app
 from conftest import FIXTURES, ROOT
@@ -291,6 +292,24 @@ def test_pd_servos_hold_a_robot_standing_for_a_whole_episode(tmp_path, robot):
         assert walk.is_healthy
         steps, total = hold(env)
         assert steps == 1000 and total == pytest.approx(1000, abs=5), (seed, steps, total)
+
+
+def test_a_target_speed_pays_a_band_that_is_full_between_one_and_two_targets_and_half_for_standing_still():
+    assert [speed_band(v, 0.5) for v in (-0.5, 0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0)] == pytest.approx(
+        [0.0, 0.5, 0.75, 1.0, 1.0, 1.0, 0.5, 0.0]
+    )
+    band = gym.make("bsn/Walk-v0", model=str(QUADRUPED), target_speed=0.4, healthy_reward=0.0, ctrl_cost_weight=0.0)
+    plain = gym.make("bsn/Walk-v0", model=str(QUADRUPED), healthy_reward=0.0, ctrl_cost_weight=0.0)
+    assert band.unwrapped.forward_weight == 1.0  # the band's own scale, not 1 per standing height
+    for env in (band, plain):
+        env.reset(seed=0)
+    for _ in range(20):
+        action = band.action_space.sample()
+        _, reward, *_, info = band.step(action)
+        _, plain_reward, *_, plain_info = plain.step(action)
+        assert info["x_velocity"] == pytest.approx(plain_info["x_velocity"])  # the same robot, paid differently
+        assert reward == pytest.approx(speed_band(info["x_velocity"], 0.4))
+        assert plain_reward == pytest.approx(plain.unwrapped.forward_weight * plain_info["x_velocity"])
 
 
 def test_the_forward_weight_defaults_to_one_per_standing_height_under_servos_and_ants_one_per_m_s_else():

@@ -84,6 +84,14 @@ class WalkTask(_TaskParams):
         "walking at their own scale: Go1, 0.37 m, 2.7; at 1 per m/s Go1 learnt to stand, not walk); otherwise 1, "
         "as Ant-v5.",
     )
+    target_speed: Number | None = Field(
+        None,
+        gt=0,
+        description="m/s. When given, the forward term pays forward_weight x a band instead of the velocity itself, "
+        "as A Walk in the Park's run task: 1 for a forward velocity between target_speed and twice it, falling "
+        "linearly to 0 at 2 x target_speed outside that band (so standing still earns half); forward_weight then "
+        "defaults to 1. Default: none, the velocity itself (Ant-v5's).",
+    )
     healthy_reward: Number = Field(1.0, description="Reward for every step the robot is healthy.")
     healthy_z: tuple[Annotated[Number, Field(ge=0)], Annotated[Number, Field(ge=0)]] | None = Field(
         None,

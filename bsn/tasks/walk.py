@@ -12,6 +12,9 @@ Where it differs, and why:
   Ant checks the height alone and lets an upside-down Ant stay healthy.
 - no contact cost and no contact forces in the observation (Ant-v5 has both, with weight 5e-4):
   they depend on the model's body count and scale and are left out for any robot.
+- `target_speed` (optional): the forward term pays a band instead (`speed_band`, the run reward of A
+  Walk in the Park, Smith, Kostrikov, Levine 2022): 1 between the target speed and twice it, linearly
+  less outside, half for standing still.
 - a control cost weight of 0.05, not Ant's 0.5 (which would cost a 12-motor robot more than its
   healthy reward), as Gymnasium's tutorial for a quadruped in Ant-v5 has it. A step is Ant's
   0.05 s, given as `control_dt` so that frame_skip follows the model's timestep.
@@ -45,6 +48,13 @@ from bsn.tasks.env import TaskEnv
 from bsn.tasks.model import default_forward_weight, drop_onto_floor
 
 
+def speed_band(velocity: float, target: float) -> float:
+    """1 for a velocity in [target, 2 target], falling linearly to 0 at 2 x target outside it (A Walk in
+    the Park's run reward, dm_control's `tolerance` with a linear sigmoid): standing still earns 0.5."""
+    outside = max(target - velocity, velocity - 2.0 * target, 0.0)
+    return max(0.0, 1.0 - outside / (2.0 * target))
+
+
 class WalkEnv(TaskEnv):
     task_name = "walk"
 
@@ -55,7 +65,10 @@ class WalkEnv(TaskEnv):
         h = self.built.standing_height
         self.healthy_z = tuple(self.params.healthy_z or (0.5 * h, 2.0 * h))
         given = self.params.forward_weight
-        self.forward_weight = float(given) if given is not None else default_forward_weight(self.built)
+        if given is not None:
+            self.forward_weight = float(given)
+        else:  # a speed band pays at most 1 per step, as the healthy reward does
+            self.forward_weight = 1.0 if self.params.target_speed is not None else default_forward_weight(self.built)
         # The base-frame direction that points up in the start pose: "upright" is measured from
         # there, whichever way the model's base frame is oriented.
         start = np.zeros(9)
@@ -94,7 +107,8 @@ class WalkEnv(TaskEnv):
         # Diverged: MuJoCo put the robot back in the file's pose (qpos0); no forward reward for that jump, and the end.
         x_velocity = (float(self.data.qpos[self._base]) - x_before) / self.dt if stable else 0.0
         healthy = stable and self.is_healthy
-        forward = self.forward_weight * x_velocity
+        target = self.params.target_speed
+        forward = self.forward_weight * (x_velocity if target is None else speed_band(x_velocity, target))
         survive = self.params.healthy_reward * healthy
         ctrl = self.control_cost(action)
         reward = forward + survive - ctrl
