@@ -13,6 +13,7 @@ import mujoco
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from pydantic import ValidationError
 from typer.testing import CliRunner
 
 import bsn
@@ -312,6 +313,44 @@ def test_a_target_speed_pays_a_band_that_is_full_between_one_and_two_targets_and
         assert plain_reward == pytest.approx(plain.unwrapped.forward_weight * plain_info["x_velocity"])
 
 
+def test_feet_are_the_ends_of_the_chains_below_the_base_and_touch_the_floor_when_standing():
+    walk = gym.make("bsn/Walk-v0", model=str(QUADRUPED), air_time_weight=5.0).unwrapped
+    names = [
+        mujoco.mj_id2name(walk.model, mujoco.mjtObj.mjOBJ_BODY, int(walk.model.geom_bodyid[g[0]])) for g in walk._feet
+    ]
+    assert names == ["FR_foot", "FL_foot", "RR_foot", "RL_foot"]
+    walk.reset(seed=0)
+    paid = []
+    for _ in range(1000):  # standing at zero action: every foot stays down (contact flicker filtered)
+        *_, info = walk.step(walk._centre)
+        paid.append(info["reward_air_time"])
+        assert walk.feet_in_contact().sum() >= 3
+    assert paid == [0.0] * 1000
+
+
+def test_a_landing_pays_for_the_swing_beyond_the_threshold_up_to_the_cap(monkeypatch):
+    walk = gym.make("bsn/Walk-v0", model=str(QUADRUPED), air_time_weight=5.0, air_time=(0.1, 0.5)).unwrapped
+    walk.reset(seed=0)
+    dt = walk.dt  # 0.05 s
+    # foot 0: up for 1 step (filtered: no swing), down, up for 5 steps (4 counted after the filter's step), down,
+    # up for 20 steps (beyond the cap), down; the other feet stay down
+    foot0 = [False] + [True] + [False] * 5 + [True] + [False] * 20 + [True, True]
+    script = iter([np.array([f, True, True, True]) for f in foot0])
+    monkeypatch.setattr(walk, "feet_in_contact", lambda: next(script))
+    paid = [walk.step(walk._centre)[4]["reward_air_time"] for _ in foot0]
+    expected = [0.0] * len(foot0)
+    expected[7] = 5.0 * (4 * dt - 0.1)  # 0.2 s in the air: 0.1 s beyond the threshold
+    expected[28] = 5.0 * (0.5 - 0.1)  # 0.95 s in the air, paid up to the cap
+    assert paid == pytest.approx(expected)
+
+
+def test_air_time_is_checked_where_it_enters():
+    with pytest.raises(ValidationError, match="threshold < cap"):
+        WalkTask(air_time=(0.5, 0.5))
+    with pytest.raises(ValidationError):
+        WalkTask(air_time_weight=-1)
+
+
 def test_the_forward_weight_defaults_to_one_per_standing_height_under_servos_and_ants_one_per_m_s_else():
     servos = gym.make("bsn/Walk-v0", model=str(QUADRUPED)).unwrapped
     servos.reset(seed=0)
@@ -505,6 +544,26 @@ def test_snapshot_restores_an_episode_exactly():
     fresh.reset(seed=99)
     assert envs.restore(fresh, state)
     assert all(np.array_equal(fresh.step(np.full(4, -0.2, dtype=np.float32))[0], e) for e in expected)
+
+
+def test_snapshot_restores_a_walk_episode_with_its_feet_clocks():
+    """A resumed walk episode pays its next landings as the uninterrupted one does: the feet's air clocks
+    are part of the snapshot (the simulator state alone would restart them at 0)."""
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1, 1, (60, 8))
+    env = gym.make("bsn/Walk-v0", model=str(QUADRUPED), air_time_weight=5.0, reset_noise=0.0)
+    env.reset(seed=1)
+    walk = env.unwrapped
+    for a in actions[:30]:
+        env.step(walk._centre + walk._half_range * 0.6 * a)
+    state = envs.snapshot(env)
+    expected = [env.step(walk._centre + walk._half_range * 0.6 * a)[4]["reward_air_time"] for a in actions[30:]]
+    assert any(r != 0 for r in expected)  # landings happen in the part after the snapshot
+    fresh = gym.make("bsn/Walk-v0", model=str(QUADRUPED), air_time_weight=5.0, reset_noise=0.0)
+    fresh.reset(seed=99)
+    assert envs.restore(fresh, state)
+    got = [fresh.step(walk._centre + walk._half_range * 0.6 * a)[4]["reward_air_time"] for a in actions[30:]]
+    assert got == expected
 
 
 # -- meshes and bad models ---------------------------------------------------------------------

@@ -92,6 +92,19 @@ class WalkTask(_TaskParams):
         "linearly to 0 at 2 x target_speed outside that band (so standing still earns half); forward_weight then "
         "defaults to 1. Default: none, the velocity itself (Ant-v5's).",
     )
+    air_time_weight: Number = Field(
+        0.0,
+        ge=0,
+        description="Reward per second of a foot's swing, paid when it lands (legged_gym's feet air time): weight x "
+        "(seconds in the air, at most air_time[1], minus air_time[0]), so steps longer than air_time[0] pay and "
+        "shuffles cost a little. A foot is a body at the end of a chain below the base with a collision geom. "
+        "Default 0: off.",
+    )
+    air_time: tuple[Annotated[Number, Field(ge=0)], Annotated[Number, Field(gt=0)]] = Field(
+        (0.1, 0.5),
+        description="[threshold, cap] in seconds for air_time_weight: a landing pays for the swing beyond the "
+        "threshold, counted up to the cap (a foot held up for long pays no more).",
+    )
     healthy_reward: Number = Field(1.0, description="Reward for every step the robot is healthy.")
     healthy_z: tuple[Annotated[Number, Field(ge=0)], Annotated[Number, Field(ge=0)]] | None = Field(
         None,
@@ -144,6 +157,8 @@ class WalkTask(_TaskParams):
     def _check(self) -> WalkTask:
         if self.healthy_z is not None and not self.healthy_z[0] < self.healthy_z[1]:
             raise ValueError(f"healthy_z must be [low, high] with low < high (got {list(self.healthy_z)})")
+        if not self.air_time[0] < self.air_time[1]:
+            raise ValueError(f"air_time must be [threshold, cap] with threshold < cap (got {list(self.air_time)})")
         return self
 
 

@@ -15,6 +15,8 @@ Where it differs, and why:
 - `target_speed` (optional): the forward term pays a band instead (`speed_band`, the run reward of A
   Walk in the Park, Smith, Kostrikov, Levine 2022): 1 between the target speed and twice it, linearly
   less outside, half for standing still.
+- `air_time_weight` (optional, legged_gym's feet air time): a foot that lands pays weight x (its time in
+  the air, capped at air_time[1], minus air_time[0]); standing still pays nothing, a stepping gait does.
 - a control cost weight of 0.05, not Ant's 0.5 (which would cost a 12-motor robot more than its
   healthy reward), as Gymnasium's tutorial for a quadruped in Ant-v5 has it. A step is Ant's
   0.05 s, given as `control_dt` so that frame_skip follows the model's timestep.
@@ -43,6 +45,7 @@ from __future__ import annotations
 
 import mujoco
 import numpy as np
+import torch
 
 from bsn.tasks.env import TaskEnv
 from bsn.tasks.model import default_forward_weight, drop_onto_floor
@@ -53,6 +56,27 @@ def speed_band(velocity: float, target: float) -> float:
     the Park's run reward, dm_control's `tolerance` with a linear sigmoid): standing still earns 0.5."""
     outside = max(target - velocity, velocity - 2.0 * target, 0.0)
     return max(0.0, 1.0 - outside / (2.0 * target))
+
+
+def foot_geoms(model: mujoco.MjModel, base: int, robot_geoms: np.ndarray) -> list[np.ndarray]:
+    """The collision geoms of each foot: of every body at the end of a chain below `base` (no children)
+    that has collision geoms, in body order."""
+    parents = set(int(p) for p in model.body_parentid[1:])
+    below = {base}
+    for body in range(base + 1, model.nbody):  # MuJoCo numbers a body after its parent
+        if int(model.body_parentid[body]) in below:
+            below.add(body)
+    robot = set(int(g) for g in robot_geoms)
+    feet = []
+    for body in sorted(below - parents - {base}):
+        geoms = [
+            g
+            for g in range(model.body_geomadr[body], model.body_geomadr[body] + model.body_geomnum[body])
+            if g in robot
+        ]
+        if geoms:
+            feet.append(np.array(geoms))
+    return feet
 
 
 class WalkEnv(TaskEnv):
@@ -69,6 +93,11 @@ class WalkEnv(TaskEnv):
             self.forward_weight = float(given)
         else:  # a speed band pays at most 1 per step, as the healthy reward does
             self.forward_weight = 1.0 if self.params.target_speed is not None else default_forward_weight(self.built)
+        self._feet = foot_geoms(m, self.built.base, self.built.robot_geoms)
+        self._foot_of_geom = {int(g): i for i, geoms in enumerate(self._feet) for g in geoms}
+        self._robot_geoms = set(int(g) for g in self.built.robot_geoms)
+        self._air_seconds = np.zeros(len(self._feet))
+        self._touching_before = np.ones(len(self._feet), dtype=bool)
         # The base-frame direction that points up in the start pose: "upright" is measured from
         # there, whichever way the model's base frame is oriented.
         start = np.zeros(9)
@@ -111,7 +140,8 @@ class WalkEnv(TaskEnv):
         forward = self.forward_weight * (x_velocity if target is None else speed_band(x_velocity, target))
         survive = self.params.healthy_reward * healthy
         ctrl = self.control_cost(action)
-        reward = forward + survive - ctrl
+        air = self._air_time_reward() if self.params.air_time_weight > 0 else 0.0
+        reward = forward + survive + air - ctrl
         terminated = not stable or ((not healthy) and self.params.terminate_when_unhealthy)
         info = {
             "x_position": float(self.data.qpos[self._base]),
@@ -120,11 +150,46 @@ class WalkEnv(TaskEnv):
             "reward_forward": forward,
             "reward_survive": survive,
             "reward_ctrl": -ctrl,
+            "reward_air_time": air,
         }
         if self.render_mode == "human":
             self.render()
         # The time limit is gymnasium.make's TimeLimit wrapper (max_episode_steps), as for Ant.
         return self._get_obs(), reward, terminated, False, info
+
+    def feet_in_contact(self) -> np.ndarray:
+        """Which feet touch something that is not the robot (the floor), by the last substep's contacts."""
+        touching = np.zeros(len(self._feet), dtype=bool)
+        for contact in self.data.contact[: self.data.ncon]:
+            for geom, other in ((contact.geom1, contact.geom2), (contact.geom2, contact.geom1)):
+                foot = self._foot_of_geom.get(int(geom))
+                if foot is not None and int(other) not in self._robot_geoms:
+                    touching[foot] = True
+        return touching
+
+    def _air_time_reward(self) -> float:
+        """air_time_weight x each landing foot's swing (capped) beyond the threshold; then the clocks advance.
+        A foot counts as down in a step if it touched in that step or the one before (legged_gym's filter:
+        a standing foot's contact flickers off for a substep now and then, which is no step)."""
+        threshold, cap = self.params.air_time
+        now = self.feet_in_contact()
+        down = now | self._touching_before
+        self._touching_before = now
+        landed = down & (self._air_seconds > 0)
+        paid = float(np.sum(np.minimum(self._air_seconds[landed], cap) - threshold))
+        self._air_seconds = np.where(down, 0.0, self._air_seconds + self.dt)
+        return self.params.air_time_weight * paid
+
+    def episode_state(self) -> dict:
+        """The feet's clocks (checkpoints carry them, so a resumed episode pays its landings exactly)."""
+        return {
+            "air_seconds": torch.from_numpy(self._air_seconds.copy()),
+            "touching": torch.from_numpy(self._touching_before.copy()),
+        }
+
+    def load_episode_state(self, state: dict) -> None:
+        self._air_seconds = state["air_seconds"].numpy().astype(np.float64)
+        self._touching_before = state["touching"].numpy().astype(bool)
 
     def reset_model(self):
         qpos = self._noisy_start()
@@ -132,6 +197,8 @@ class WalkEnv(TaskEnv):
         qvel = self.params.reset_noise * self.np_random.standard_normal(self.model.nv)
         self.set_state(qpos, qvel)
         self.data.ctrl[:] = self._centre  # the last action of a new episode: none (0, the standing pose's targets)
+        self._air_seconds = np.zeros(len(self._feet))  # every foot starts on the floor
+        self._touching_before = np.ones(len(self._feet), dtype=bool)
         return self._get_obs()
 
     def _get_reset_info(self) -> dict:

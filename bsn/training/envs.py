@@ -71,6 +71,9 @@ def snapshot(env: gym.Env) -> dict:
         buf = np.empty(mujoco.mj_stateSize(model, spec), dtype=np.float64)
         mujoco.mj_getState(model, data, buf, spec)
         state["mujoco"] = torch.from_numpy(buf)
+    episode_state = getattr(env.unwrapped, "episode_state", None)
+    if callable(episode_state):  # what a task env keeps between steps besides the simulator (walk's feet clocks)
+        state["task"] = episode_state()
     return state
 
 
@@ -87,4 +90,6 @@ def restore(env: gym.Env, state: dict) -> bool:
     model, data = env.unwrapped.model, env.unwrapped.data
     mujoco.mj_setState(model, data, state["mujoco"].numpy(), mujoco.mjtState.mjSTATE_INTEGRATION)
     mujoco.mj_forward(model, data)
+    if "task" in state:
+        env.unwrapped.load_episode_state(state["task"])
     return True
