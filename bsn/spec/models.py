@@ -173,7 +173,12 @@ ALGORITHM_DEFAULTS: dict[str, dict[str, Any]] = {
 
 # Fields added after runs were committed, with the value every run before them had: a run's
 # identity (`TrainConfig.identity`) leaves them out at that value, so its spec hash stays the same.
-_FIELDS_ADDED_LATER: dict[str, Any] = {"algorithm": "sac", "adam_betas": [0.9, 0.999], "policy_delay": 1}
+_FIELDS_ADDED_LATER: dict[str, Any] = {
+    "algorithm": "sac",
+    "adam_betas": [0.9, 0.999],
+    "policy_delay": 1,
+    "exploration_noise_beta": 0.0,
+}
 
 
 def as_it_ran(train: dict[str, Any]) -> dict[str, Any]:
