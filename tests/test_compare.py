@@ -1,5 +1,7 @@
 """`bsn compare` at toy scale: bsn specs and SB3 baselines, skip and resume, Ray."""
 
+from pathlib import Path
+
 import pytest
 from typer.testing import CliRunner
 
@@ -319,7 +321,9 @@ def test_what_makes_two_runs_the_same_run(write_spec, tmp_path):
     assert plan("Hopper-v5", parse_algos(f"bsac:{changed}"), [0], 200, 100, 1, tmp_path, 1)[0].spec_hash != first[0]
 
 
-def test_an_unfinished_run_of_a_changed_spec_starts_again(write_spec, tmp_path, monkeypatch):
+def test_an_unfinished_run_of_a_changed_spec_starts_again_and_the_old_one_is_kept_aside(
+    write_spec, tmp_path, monkeypatch
+):
     from bsn.training.trainer import Trainer
 
     spec = write_spec(TINY)
@@ -335,9 +339,16 @@ def test_an_unfinished_run_of_a_changed_spec_starts_again(write_spec, tmp_path, 
     with pytest.raises(KeyboardInterrupt):
         compare("Hopper-v5", parse_algos(f"bsac:{spec}"), [0], 200, **quiet)
     monkeypatch.setattr(Trainer, "_env_step", original)
+    db = ResultsDB(tmp_path / "ws" / "results.db")
+    first_dir, first_hash = (
+        Path(db.run("Hopper-v5/bsac/seed0/200")["run_dir"]),
+        db.run("Hopper-v5/bsac/seed0/200")["spec_hash"],
+    )
     changed = write_spec(TINY.replace("batch_size: 32", "batch_size: 16"), "changed.yaml")
     assert compare("Hopper-v5", parse_algos(f"bsac:{changed}"), [0], 200, **quiet)[0]["status"] == "finished"
-    db = ResultsDB(tmp_path / "ws" / "results.db")
+    # the interrupted run of the old spec is not deleted: it lies beside the new one, checkpoint and all
+    aside = first_dir.with_name(f"{first_dir.name}.spec-{first_hash}")
+    assert RunDir(aside).checkpoints() and RunDir(aside).config()["spec"]["train"]["batch_size"] == 32
     run = db.run("Hopper-v5/bsac/seed0/200")
     config = RunDir(run["run_dir"]).config()
     assert config["spec"]["train"]["batch_size"] == 16 and len(config.get("runtime_history", [])) <= 1  # not a resume

@@ -66,10 +66,8 @@ def _run_job(job: Job) -> dict:
         db.set_status(run_id, "running", wall_s=clock.lap())
 
     run_dir = Path(job.run_dir)
-    if changed and run_dir.exists():  # an unfinished run of another spec: start again, do not resume it
-        import shutil
-
-        shutil.rmtree(run_dir)
+    if changed and run_dir.exists():  # an unfinished run of another spec: start again, do not resume it,
+        _set_aside(run_dir, existing["spec_hash"])  # and keep its work (a field added without its old value...)
     if changed:
         db.clear_evals_after(run_id, -1)
     try:
@@ -85,6 +83,17 @@ def _run_job(job: Job) -> dict:
         return {"key": key, "status": "failed", "message": str(exc)}
     db.set_status(run_id, status, wall_s=clock.lap())
     return {"key": key, "status": status}
+
+
+def _set_aside(run_dir: Path, old_hash: str) -> Path:
+    """Move an unfinished run of an earlier spec out of the new run's way, beside it, named by its spec hash."""
+    aside = run_dir.with_name(f"{run_dir.name}.spec-{old_hash or 'none'}")
+    n = 1
+    while aside.exists():
+        n += 1
+        aside = run_dir.with_name(f"{run_dir.name}.spec-{old_hash or 'none'}-{n}")
+    run_dir.rename(aside)
+    return aside
 
 
 def _run_bsn(job: Job, run_dir: Path, clear_evals_after, record) -> str:
