@@ -709,7 +709,7 @@ def test_task_parameters_in_the_spec(write_spec):
     result = runner.invoke(app, ["validate", str(bad)])
     assert result.exit_code == 1
     assert f"{bad}:4:22: robot.task.forward_wieght: unknown key 'forward_wieght'; allowed here: name," in result.stderr
-    assert "forward_weight, healthy_reward" in result.stderr and "end_effector" not in result.stderr
+    assert "forward_weight, target_speed, air_time_weight, air_time, healthy_reward" in result.stderr and "end_effector" not in result.stderr
     schema = runner.invoke(app, ["schema"]).stdout
     assert "Reward per m/s of the base's forward (+x) velocity." in schema and "end_effector_offset" in schema
 
