@@ -332,15 +332,17 @@ def test_a_landing_pays_for_the_swing_beyond_the_threshold_up_to_the_cap(monkeyp
     walk = gym.make("bsn/Walk-v0", model=str(QUADRUPED), air_time_weight=5.0, air_time=(0.1, 0.5)).unwrapped
     walk.reset(seed=0)
     dt = walk.dt  # 0.05 s
-    # foot 0: up for 1 step (filtered: no swing), down, up for 5 steps (4 counted after the filter's step), down,
-    # up for 20 steps (beyond the cap), down; the other feet stay down
+    # foot 0: up for 1 step (filtered: no swing), down, up for 5 steps, down, up for 20 steps (beyond the cap),
+    # down; the other feet stay down. Counted as legged_gym counts: the filter hides a swing's first step, the
+    # landing step counts, so 5 steps up are paid 0.25 s.
     foot0 = [False] + [True] + [False] * 5 + [True] + [False] * 20 + [True, True]
     script = iter([np.array([f, True, True, True]) for f in foot0])
     monkeypatch.setattr(walk, "feet_in_contact", lambda: next(script))
     paid = [walk.step(walk._centre)[4]["reward_air_time"] for _ in foot0]
     expected = [0.0] * len(foot0)
-    expected[7] = 5.0 * (4 * dt - 0.1)  # 0.2 s in the air: 0.1 s beyond the threshold
-    expected[28] = 5.0 * (0.5 - 0.1)  # 0.95 s in the air, paid up to the cap
+    expected[7] = 5.0 * (5 * dt - 0.1)  # 0.25 s: 0.15 s beyond the threshold
+    expected[28] = 5.0 * (0.5 - 0.1)  # 1 s, paid up to the cap
+    assert dt == pytest.approx(0.05)
     assert paid == pytest.approx(expected)
 
 
@@ -709,7 +711,10 @@ def test_task_parameters_in_the_spec(write_spec):
     result = runner.invoke(app, ["validate", str(bad)])
     assert result.exit_code == 1
     assert f"{bad}:4:22: robot.task.forward_wieght: unknown key 'forward_wieght'; allowed here: name," in result.stderr
-    assert "forward_weight, target_speed, air_time_weight, air_time, healthy_reward" in result.stderr and "end_effector" not in result.stderr
+    assert (
+        "forward_weight, target_speed, air_time_weight, air_time, healthy_reward" in result.stderr
+        and "end_effector" not in result.stderr
+    )
     schema = runner.invoke(app, ["schema"]).stdout
     assert "Reward per m/s of the base's forward (+x) velocity." in schema and "end_effector_offset" in schema
 

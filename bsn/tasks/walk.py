@@ -140,7 +140,7 @@ class WalkEnv(TaskEnv):
         forward = self.forward_weight * (x_velocity if target is None else speed_band(x_velocity, target))
         survive = self.params.healthy_reward * healthy
         ctrl = self.control_cost(action)
-        air = self._air_time_reward() if self.params.air_time_weight > 0 else 0.0
+        air = self._air_time_reward() if self.params.air_time_weight > 0 and stable else 0.0
         reward = forward + survive + air - ctrl
         terminated = not stable or ((not healthy) and self.params.terminate_when_unhealthy)
         info = {
@@ -176,8 +176,9 @@ class WalkEnv(TaskEnv):
         down = now | self._touching_before
         self._touching_before = now
         landed = down & (self._air_seconds > 0)
-        paid = float(np.sum(np.minimum(self._air_seconds[landed], cap) - threshold))
-        self._air_seconds = np.where(down, 0.0, self._air_seconds + self.dt)
+        air = self._air_seconds + self.dt  # this step counts: a foot up for n steps was in the air n x dt
+        paid = float(np.sum(np.minimum(air[landed], cap) - threshold))
+        self._air_seconds = np.where(down, 0.0, air)
         return self.params.air_time_weight * paid
 
     def episode_state(self) -> dict:
