@@ -21,6 +21,30 @@ def test_every_step_is_a_standard_normal_draw(beta, length):
     assert abs((x**4).mean() - 3) < 0.1
 
 
+class _UnitCoefficients:
+    """A stand-in generator for colored_sequences's two draws (real parts, then imaginary parts): the identity
+    for one of them and zeros for the other. Output column k is then the response to one unit coefficient,
+    and the sum of the squared responses to every real and every imaginary unit is the exact variance of x_t
+    under Gaussian coefficients: no sampling error."""
+
+    def __init__(self, unit_draw: int):
+        self.unit_draw, self.calls = unit_draw, 0
+
+    def standard_normal(self, shape):
+        self.calls += 1
+        return np.eye(*shape) if self.calls == self.unit_draw else np.zeros(shape)
+
+
+@pytest.mark.parametrize("length", [2, 3, 4, 7, 8, 999, 1000])
+@pytest.mark.parametrize("beta", [0.0, 1.0, 2.0])
+def test_the_normalisation_makes_every_steps_variance_exactly_one(beta, length):
+    n = length // 2 + 1  # rfft coefficients, one per output column under the identity
+    from_real = colored_sequences(beta, n, length, _UnitCoefficients(unit_draw=1))
+    from_imag = colored_sequences(beta, n, length, _UnitCoefficients(unit_draw=2))
+    variance = np.sum(from_real**2, axis=1) + np.sum(from_imag**2, axis=1)
+    assert variance == pytest.approx(np.ones(length), rel=1e-12)
+
+
 @pytest.mark.parametrize("beta", [0.0, 1.0, 2.0])
 def test_the_power_spectrum_falls_as_one_over_f_to_the_beta(beta):
     x = colored_sequences(beta, 2000, 512, np.random.default_rng(1))

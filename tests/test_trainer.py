@@ -452,3 +452,20 @@ def test_red_exploration_noise_makes_the_policys_actions_persist_in_time(write_s
         state = checkpoint.load(RunDir(run.run_dir).checkpoints()[-1])
         correlation[beta] = lag1_correlation_within_episodes(state, first=100)
     assert correlation[2] > 0.6 and correlation[2] > correlation[0] + 0.3, correlation
+
+
+def test_each_episode_starts_its_own_noise_sequences(write_spec, tmp_path, monkeypatch):
+    """Colored noise is drawn per episode: when an episode ends the next step's draw is the first of new
+    sequences, not the continuation of the last episode's."""
+    original = Trainer._env_step
+    ends = []
+
+    def check(self):
+        original(self)
+        if self.episode_length == 0:  # this step ended an episode
+            ends.append(self.step)
+            assert self.noise._position == 0 and len(self.noise._sequence) == self.noise.length
+
+    monkeypatch.setattr(Trainer, "_env_step", check)
+    run_tiny(write_spec, tmp_path, "pink", steps=300, overrides=["train.exploration_noise_beta=1"])
+    assert len([s for s in ends if s > 100]) >= 2  # episodes that ended while the policy acted

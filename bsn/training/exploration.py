@@ -50,7 +50,7 @@ class ColoredNoise:
     episode (`beta` > 0). `reset()` at every episode start draws fresh sequences; an episode longer than
     `length` continues with new ones."""
 
-    def __init__(self, beta: float, dims: int, length: int, seed: int):
+    def __init__(self, beta: float, dims: int, length: int, seed: int | np.random.SeedSequence):
         self.beta, self.dims, self.length = float(beta), int(dims), max(int(length), 1)
         self.rng = np.random.default_rng(seed)
         self._sequence = np.empty((0, self.dims))

@@ -91,7 +91,9 @@ class Trainer:
         self.noise = None  # white exploration noise: the actor draws it
         if self.cfg.exploration_noise_beta > 0:
             length = self.env.spec.max_episode_steps if self.env.spec is not None else None
-            self.noise = ColoredNoise(self.cfg.exploration_noise_beta, self.graph.action_dim, length or 1000, seed + 1)
+            beta, dims = self.cfg.exploration_noise_beta, self.graph.action_dim
+            # its own stream, not another seed's warm-up generator (seed + 1 would be seed 1's)
+            self.noise = ColoredNoise(beta, dims, length or 1000, np.random.SeedSequence([seed, NOISE_STREAM]))
         self.step = self.episodes = self.updates = 0
         self.wall_time = 0.0
         self.obs, _ = self.env.reset(seed=seed)
@@ -341,10 +343,15 @@ class Trainer:
         else:  # no simulator state to restore: start a fresh episode
             self.obs, _ = self.env.reset()
             self.episode_return, self.episode_length = 0.0, 0
+            if self.noise is not None:
+                self.noise.reset()
         self.recent_returns = list(state["recent_returns"])
         self.evaluations = [dict(e) for e in state["evaluations"]]
         self.metrics.truncate_after(self.step)
         self.eval_log.truncate_after(self.step)
+
+
+NOISE_STREAM = 1  # the colored exploration noise's generator: SeedSequence([seed, NOISE_STREAM])
 
 
 def _default_run_dir(spec: Spec, seed: int) -> Path:
