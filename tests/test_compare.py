@@ -345,9 +345,15 @@ def test_an_unfinished_run_of_a_changed_spec_starts_again_and_the_old_one_is_kep
         db.run("Hopper-v5/bsac/seed0/200")["spec_hash"],
     )
     changed = write_spec(TINY.replace("batch_size: 32", "batch_size: 16"), "changed.yaml")
-    assert compare("Hopper-v5", parse_algos(f"bsac:{changed}"), [0], 200, **quiet)[0]["status"] == "finished"
-    # the interrupted run of the old spec is not deleted: it lies beside the new one, checkpoint and all
+    lines = []
+    assert (
+        compare("Hopper-v5", parse_algos(f"bsac:{changed}"), [0], 200, **(quiet | {"log": lines.append}))[0]["status"]
+        == "finished"
+    )
+    # the interrupted run of the old spec is not deleted: it lies beside the new one, checkpoint and all, and
+    # the sweep says where
     aside = first_dir.with_name(f"{first_dir.name}.spec-{first_hash}")
+    assert any(f"moved to {aside}" in line for line in lines), lines
     assert RunDir(aside).checkpoints() and RunDir(aside).config()["spec"]["train"]["batch_size"] == 32
     run = db.run("Hopper-v5/bsac/seed0/200")
     config = RunDir(run["run_dir"]).config()

@@ -66,8 +66,10 @@ def _run_job(job: Job) -> dict:
         db.set_status(run_id, "running", wall_s=clock.lap())
 
     run_dir = Path(job.run_dir)
+    note = ""
     if changed and run_dir.exists():  # an unfinished run of another spec: start again, do not resume it,
-        _set_aside(run_dir, existing["spec_hash"])  # and keep its work (a field added without its old value...)
+        aside = _set_aside(run_dir, existing["spec_hash"])  # and keep its work (delete it by hand when done)
+        note = f"its spec changed: the unfinished run of the earlier spec was moved to {aside}"
     if changed:
         db.clear_evals_after(run_id, -1)
     try:
@@ -82,7 +84,7 @@ def _run_job(job: Job) -> dict:
         db.set_status(run_id, "failed", wall_s=clock.lap(), message=f"{type(exc).__name__}: {exc}")
         return {"key": key, "status": "failed", "message": str(exc)}
     db.set_status(run_id, status, wall_s=clock.lap())
-    return {"key": key, "status": status}
+    return {"key": key, "status": status, **({"note": note} if note else {})}
 
 
 def _set_aside(run_dir: Path, old_hash: str) -> Path:

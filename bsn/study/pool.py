@@ -27,16 +27,23 @@ def run_jobs(jobs: list[Job], workers: int, use_ray: bool, ray_address: str | No
         while pending:
             done, pending = ray.wait(pending, num_returns=1)
             outcomes.append(ray.get(done[0]))
-            log(f"[{len(outcomes)}/{len(jobs)}] {outcomes[-1]['key']}: {outcomes[-1]['status']}")
+            log(_line(outcomes, jobs))
     elif workers <= 1:
         for job in jobs:
             outcomes.append(run_job(job))
-            log(f"[{len(outcomes)}/{len(jobs)}] {outcomes[-1]['key']}: {outcomes[-1]['status']}")
+            log(_line(outcomes, jobs))
             if outcomes[-1]["status"] == "interrupted":  # the trainer caught a Ctrl-C: stop the sweep
                 raise KeyboardInterrupt
     else:
         _run_in_pool(jobs, workers, outcomes, log)
     return outcomes
+
+
+def _line(outcomes: list[dict], jobs: list[Job]) -> str:
+    """'[k/n] KEY: STATUS', and what the job said beside it (e.g. where an earlier spec's run was moved)."""
+    last = outcomes[-1]
+    note = f" ({last['note']})" if last.get("note") else ""
+    return f"[{len(outcomes)}/{len(jobs)}] {last['key']}: {last['status']}{note}"
 
 
 def _run_in_pool(jobs: list[Job], workers: int, outcomes: list[dict], log) -> None:
@@ -56,7 +63,7 @@ def _run_in_pool(jobs: list[Job], workers: int, outcomes: list[dict], log) -> No
             futures = [pool.submit(run_job, job) for job in jobs]
         for future in as_completed(futures):
             outcomes.append(future.result())
-            log(f"[{len(outcomes)}/{len(jobs)}] {outcomes[-1]['key']}: {outcomes[-1]['status']}")
+            log(_line(outcomes, jobs))
             if outcomes[-1]["status"] in ("interrupted", "not started"):  # a worker was signalled alone
                 raise KeyboardInterrupt
     except KeyboardInterrupt:
