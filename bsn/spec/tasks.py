@@ -90,15 +90,18 @@ class WalkTask(_TaskParams):
         description="m/s. When given, the forward term pays forward_weight x a band instead of the velocity itself, "
         "as A Walk in the Park's run task: 1 for a forward velocity between target_speed and twice it, falling "
         "linearly to 0 at 2 x target_speed outside that band (so standing still earns half); forward_weight then "
-        "defaults to 1. Default: none, the velocity itself (Ant-v5's).",
+        "defaults to 1. The band only: the velocity is the base's world +x velocity (not A Walk in the Park's body-"
+        "frame speed x cos(pitch)), there is no yaw-rate penalty, and healthy_reward still pays unless set to 0 "
+        "(A Walk in the Park has none). Default: none, the velocity itself (Ant-v5's).",
     )
     air_time_weight: Number = Field(
         0.0,
         ge=0,
         description="Reward per second of a foot's swing, paid when it lands (legged_gym's feet air time): weight x "
         "(seconds in the air, at most air_time[1], minus air_time[0]), so steps longer than air_time[0] pay and "
-        "shuffles cost a little. A foot is a body at the end of a chain below the base with a collision geom. "
-        "Default 0: off.",
+        "shuffles cost a little. A foot is a body at the end of a chain below the base with a collision geom (a "
+        "humanoid's hands count too; Go1's calf bodies hold its feet), down when any of its geoms touches something "
+        "that is not the robot (no force threshold); the step it lands counts, as in legged_gym. Default 0: off.",
     )
     air_time: tuple[Annotated[Number, Field(ge=0)], Annotated[Number, Field(gt=0)]] = Field(
         (0.1, 0.5),
