@@ -328,6 +328,25 @@ def test_feet_are_the_ends_of_the_chains_below_the_base_and_touch_the_floor_when
     assert paid == [0.0] * 1000
 
 
+def test_named_feet_replace_the_chain_ends_and_a_bad_name_is_refused_where_it_enters():
+    def body_names(walk):
+        return [mujoco.mj_id2name(walk.model, mujoco.mjtObj.mjOBJ_BODY, int(walk.model.geom_bodyid[g[0]])) for g in walk._feet]
+
+    front = gym.make("bsn/Walk-v0", model=str(QUADRUPED), air_time_weight=5.0, feet=["F._foot"]).unwrapped
+    assert body_names(front) == ["FR_foot", "FL_foot"]
+    # A body with a subtree: a calf counts with its foot's geoms, once, however many patterns name it.
+    calves = gym.make("bsn/Walk-v0", model=str(QUADRUPED), feet=[".*_calf", "FR_calf"]).unwrapped
+    assert len(calves._feet) == 4
+    calf, foot = calves.built.feet[0], front.built.feet[0]
+    assert set(foot.tolist()) < set(calf.tolist())  # the FR calf's own geoms and its foot's
+    with pytest.raises(RobotModelError, match=r"task.feet: 'paw' matches no body below the base \(those are: .*FR_foot"):
+        build(QUADRUPED, WalkTask(feet=["paw"]))
+    with pytest.raises(RobotModelError, match="not a regular expression"):
+        build(QUADRUPED, WalkTask(feet=["foot("]))
+    with pytest.raises(ValidationError):
+        WalkTask(feet=[])
+
+
 def test_a_landing_pays_for_the_swing_beyond_the_threshold_up_to_the_cap(monkeypatch):
     walk = gym.make("bsn/Walk-v0", model=str(QUADRUPED), air_time_weight=5.0, air_time=(0.1, 0.5)).unwrapped
     walk.reset(seed=0)
@@ -712,7 +731,7 @@ def test_task_parameters_in_the_spec(write_spec):
     assert result.exit_code == 1
     assert f"{bad}:4:22: robot.task.forward_wieght: unknown key 'forward_wieght'; allowed here: name," in result.stderr
     assert (
-        "forward_weight, target_speed, air_time_weight, air_time, healthy_reward" in result.stderr
+        "forward_weight, target_speed, air_time_weight, air_time, feet, healthy_reward" in result.stderr
         and "end_effector" not in result.stderr
     )
     schema = runner.invoke(app, ["schema"]).stdout

@@ -99,14 +99,21 @@ class WalkTask(_TaskParams):
         ge=0,
         description="Reward per second of a foot's swing, paid when it lands (legged_gym's feet air time): weight x "
         "(seconds in the air, at most air_time[1], minus air_time[0]), so steps longer than air_time[0] pay and "
-        "shuffles cost a little. A foot is a body at the end of a chain below the base with a collision geom (a "
-        "humanoid's hands count too; Go1's calf bodies hold its feet), down when any of its geoms touches something "
+        "shuffles cost a little. The feet are `feet`; a foot is down when any of its geoms touches something "
         "that is not the robot (no force threshold); the step it lands counts, as in legged_gym. Default 0: off.",
     )
     air_time: tuple[Annotated[Number, Field(ge=0)], Annotated[Number, Field(gt=0)]] = Field(
         (0.1, 0.5),
         description="[threshold, cap] in seconds for air_time_weight: a landing pays for the swing beyond the "
         "threshold, counted up to the cap (a foot held up for long pays no more).",
+    )
+    feet: list[Annotated[str, Field(min_length=1)]] | None = Field(
+        None,
+        min_length=1,
+        description="The bodies that are feet, for air_time_weight: names or regular expressions matching whole "
+        "names (e.g. ['.*_foot']), each matching at least one body below the base; a foot is the body with its "
+        "subtree's collision geoms. Default: every body at the end of a chain below the base that has a "
+        "collision geom (Go1's calf bodies hold its feet; a humanoid's hands count too, so name its feet).",
     )
     healthy_reward: Number = Field(1.0, description="Reward for every step the robot is healthy.")
     healthy_z: tuple[Annotated[Number, Field(ge=0)], Annotated[Number, Field(ge=0)]] | None = Field(

@@ -28,6 +28,7 @@ What bsn adds to or changes in the robot's own model, in this order:
 from __future__ import annotations
 
 import os
+import re
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -70,6 +71,7 @@ class TaskModel:
     servo_dof: np.ndarray | None = None
     default_pose: np.ndarray | None = None
     standing_source: str = ""  # where the standing pose came from, for `bsn suggest`'s comments
+    feet: list[np.ndarray] = field(default_factory=list)  # walk: each foot's collision geoms (feet air time)
 
 
 def model_kind(path: Path) -> str:
@@ -572,6 +574,46 @@ def _subtree_ids(model: mujoco.MjModel, root: int) -> set[int]:
     return ids
 
 
+def walk_feet(built: TaskModel, patterns: list[str] | None) -> list[np.ndarray]:
+    """The collision geoms of each foot, in body order. Named (task.feet: body names or regular expressions,
+    whole-name matches): each body below the base that a pattern matches, with its subtree's geoms. Else the
+    bodies at the end of every chain below the base (no children) that have collision geoms: a quadruped's
+    feet, but also a humanoid's hands. Raises RobotModelError for a pattern that matches no body below the
+    base, or a foot with no collision geom."""
+    model, base = built.model, built.base
+    below = sorted(_subtree_ids(model, base) - {base})
+    robot = set(int(g) for g in built.robot_geoms)
+
+    def geoms_of(bodies: set[int]) -> np.ndarray:
+        return np.array([g for g in sorted(robot) if int(model.geom_bodyid[g]) in bodies], dtype=int)
+
+    if patterns is None:
+        parents = set(int(p) for p in model.body_parentid[1:])
+        feet = [geoms_of({b}) for b in below if b not in parents]
+        return [g for g in feet if len(g)]
+    names = {b: mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "" for b in below}
+    chosen: list[int] = []
+    for pattern in patterns:
+        try:
+            matcher = re.compile(pattern)
+        except re.error as exc:
+            raise RobotModelError(f"{built.source}: task.feet: {pattern!r} is not a regular expression: {exc}") from None
+        matched = [b for b in below if matcher.fullmatch(names[b]) or names[b] == pattern]
+        if not matched:
+            raise RobotModelError(
+                f"{built.source}: task.feet: {pattern!r} matches no body below the base (those are: "
+                f"{', '.join(names[b] for b in below)})"
+            )
+        chosen += [b for b in matched if b not in chosen]
+    feet = []
+    for body in sorted(chosen):
+        geoms = geoms_of(_subtree_ids(model, body))
+        if not len(geoms):
+            raise RobotModelError(f"{built.source}: task.feet: body {names[body]!r} has no collision geom to touch the floor with")
+        feet.append(geoms)
+    return feet
+
+
 def _place_camera(model: mujoco.MjModel, data: mujoco.MjData, bodies: set[int], focus: int) -> None:
     """Put the camera beside the robot, looking at it, at a distance that fits it."""
     cam = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_CAMERA, CAMERA)
@@ -661,6 +703,8 @@ def build(path: str | Path, task: WalkTask | ReachTask | None, kind: str | None 
     built = _finish(model, path, name, start, base, effector, added_floor)
     if servos:
         _stand(built, task, path, keyframe=bool(start))
+    if name == "walk":
+        built.feet = walk_feet(built, task.feet)
     if name == "walk" and task.healthy_z is None and built.standing_height < MIN_STANDING_HEIGHT:
         raise RobotModelError(
             f"{path}: the base's origin is {built.standing_height:.3f} m above the floor in the start pose "

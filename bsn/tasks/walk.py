@@ -17,6 +17,8 @@ Where it differs, and why:
   less outside, half for standing still.
 - `air_time_weight` (optional, legged_gym's feet air time): a foot that lands pays weight x (its time in
   the air, capped at air_time[1], minus air_time[0]); standing still pays nothing, a stepping gait does.
+  The feet are `feet` (body names or patterns), else the ends of the chains below the base
+  (bsn.tasks.model.walk_feet).
 - a control cost weight of 0.05, not Ant's 0.5 (which would cost a 12-motor robot more than its
   healthy reward), as Gymnasium's tutorial for a quadruped in Ant-v5 has it. A step is Ant's
   0.05 s, given as `control_dt` so that frame_skip follows the model's timestep.
@@ -58,27 +60,6 @@ def speed_band(velocity: float, target: float) -> float:
     return max(0.0, 1.0 - outside / (2.0 * target))
 
 
-def foot_geoms(model: mujoco.MjModel, base: int, robot_geoms: np.ndarray) -> list[np.ndarray]:
-    """The collision geoms of each foot: of every body at the end of a chain below `base` (no children)
-    that has collision geoms, in body order."""
-    parents = set(int(p) for p in model.body_parentid[1:])
-    below = {base}
-    for body in range(base + 1, model.nbody):  # MuJoCo numbers a body after its parent
-        if int(model.body_parentid[body]) in below:
-            below.add(body)
-    robot = set(int(g) for g in robot_geoms)
-    feet = []
-    for body in sorted(below - parents - {base}):
-        geoms = [
-            g
-            for g in range(model.body_geomadr[body], model.body_geomadr[body] + model.body_geomnum[body])
-            if g in robot
-        ]
-        if geoms:
-            feet.append(np.array(geoms))
-    return feet
-
-
 class WalkEnv(TaskEnv):
     task_name = "walk"
 
@@ -93,7 +74,7 @@ class WalkEnv(TaskEnv):
             self.forward_weight = float(given)
         else:  # a speed band pays at most 1 per step, as the healthy reward does
             self.forward_weight = 1.0 if self.params.target_speed is not None else default_forward_weight(self.built)
-        self._feet = foot_geoms(m, self.built.base, self.built.robot_geoms)
+        self._feet = self.built.feet
         self._foot_of_geom = {int(g): i for i, geoms in enumerate(self._feet) for g in geoms}
         self._robot_geoms = set(int(g) for g in self.built.robot_geoms)
         self._air_seconds = np.zeros(len(self._feet))
