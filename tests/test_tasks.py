@@ -330,7 +330,10 @@ def test_feet_are_the_ends_of_the_chains_below_the_base_and_touch_the_floor_when
 
 def test_named_feet_replace_the_chain_ends_and_a_bad_name_is_refused_where_it_enters():
     def body_names(walk):
-        return [mujoco.mj_id2name(walk.model, mujoco.mjtObj.mjOBJ_BODY, int(walk.model.geom_bodyid[g[0]])) for g in walk._feet]
+        return [
+            mujoco.mj_id2name(walk.model, mujoco.mjtObj.mjOBJ_BODY, int(walk.model.geom_bodyid[g[0]]))
+            for g in walk._feet
+        ]
 
     front = gym.make("bsn/Walk-v0", model=str(QUADRUPED), air_time_weight=5.0, feet=["F._foot"]).unwrapped
     assert body_names(front) == ["FR_foot", "FL_foot"]
@@ -339,7 +342,9 @@ def test_named_feet_replace_the_chain_ends_and_a_bad_name_is_refused_where_it_en
     assert len(calves._feet) == 4
     calf, foot = calves.built.feet[0], front.built.feet[0]
     assert set(foot.tolist()) < set(calf.tolist())  # the FR calf's own geoms and its foot's
-    with pytest.raises(RobotModelError, match=r"task.feet: 'paw' matches no body below the base \(those are: .*FR_foot"):
+    with pytest.raises(
+        RobotModelError, match=r"task.feet: 'paw' matches no body below the base \(those are: .*FR_foot"
+    ):
         build(QUADRUPED, WalkTask(feet=["paw"]))
     with pytest.raises(RobotModelError, match="not a regular expression"):
         build(QUADRUPED, WalkTask(feet=["foot("]))

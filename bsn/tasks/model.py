@@ -32,6 +32,7 @@ import re
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -72,6 +73,7 @@ class TaskModel:
     default_pose: np.ndarray | None = None
     standing_source: str = ""  # where the standing pose came from, for `bsn suggest`'s comments
     feet: list[np.ndarray] = field(default_factory=list)  # walk: each foot's collision geoms (feet air time)
+    gait: Any = None  # walk with task.gait: its generator (bsn.tasks.gait.TrotGenerator)
 
 
 def model_kind(path: Path) -> str:
@@ -597,7 +599,9 @@ def walk_feet(built: TaskModel, patterns: list[str] | None) -> list[np.ndarray]:
         try:
             matcher = re.compile(pattern)
         except re.error as exc:
-            raise RobotModelError(f"{built.source}: task.feet: {pattern!r} is not a regular expression: {exc}") from None
+            raise RobotModelError(
+                f"{built.source}: task.feet: {pattern!r} is not a regular expression: {exc}"
+            ) from None
         matched = [b for b in below if matcher.fullmatch(names[b]) or names[b] == pattern]
         if not matched:
             raise RobotModelError(
@@ -609,7 +613,9 @@ def walk_feet(built: TaskModel, patterns: list[str] | None) -> list[np.ndarray]:
     for body in sorted(chosen):
         geoms = geoms_of(_subtree_ids(model, body))
         if not len(geoms):
-            raise RobotModelError(f"{built.source}: task.feet: body {names[body]!r} has no collision geom to touch the floor with")
+            raise RobotModelError(
+                f"{built.source}: task.feet: body {names[body]!r} has no collision geom to touch the floor with"
+            )
         feet.append(geoms)
     return feet
 
@@ -705,6 +711,10 @@ def build(path: str | Path, task: WalkTask | ReachTask | None, kind: str | None 
         _stand(built, task, path, keyframe=bool(start))
     if name == "walk":
         built.feet = walk_feet(built, task.feet)
+        if task.gait == "trot":
+            from bsn.tasks.gait import TrotGenerator  # it reads a built model; imported here, not at the top
+
+            built.gait = TrotGenerator(built, task.gait_period, task.gait_lift)
     if name == "walk" and task.healthy_z is None and built.standing_height < MIN_STANDING_HEIGHT:
         raise RobotModelError(
             f"{path}: the base's origin is {built.standing_height:.3f} m above the floor in the start pose "

@@ -19,6 +19,8 @@ Where it differs, and why:
   the air, capped at air_time[1], minus air_time[0]); standing still pays nothing, a stepping gait does.
   The feet are `feet` (body names or patterns), else the ends of the chains below the base
   (bsn.tasks.model.walk_feet).
+- `gait: trot` (optional, PD servos only): a trot generator lifts the feet in diagonal pairs by moving the
+  servos' set points, and the policy's actions add to it (bsn/tasks/gait.py).
 - a control cost weight of 0.05, not Ant's 0.5 (which would cost a 12-motor robot more than its
   healthy reward), as Gymnasium's tutorial for a quadruped in Ant-v5 has it. A step is Ant's
   0.05 s, given as `control_dt` so that frame_skip follows the model's timestep.
@@ -32,8 +34,8 @@ Where it differs, and why:
   a PD servo (bsn/tasks/model.py); the start pose is that standing pose, settled on the floor, and
   the observation is legged RL's: the base's height above the floor (1), gravity in the base frame
   (3, the orientation up to heading), the base's linear and angular velocity in the base frame
-  (3 + 3), the joint angles minus the standing pose (n), the joint velocities (n) and the last action
-  (n, in [-1, 1]). With torque motors or the model's own actuators, Ant's layout below. The
+  (3 + 3), the joint angles minus the standing pose (n), the joint velocities (n), the last action
+  (n, in [-1, 1]) and, with `gait: trot`, the gait's clock (2). With torque motors or the model's own actuators, Ant's layout below. The
   forward weight's default is then 1 per standing height (`default_forward_weight`), not Ant's 1
   per m/s: at 1 per m/s a 0.37 m quadruped earns a fraction of its healthy reward by walking, and
   Go1 learnt to stand still.
@@ -50,7 +52,8 @@ import numpy as np
 import torch
 
 from bsn.tasks.env import TaskEnv
-from bsn.tasks.model import default_forward_weight, drop_onto_floor
+from bsn.tasks.gait import TrotGenerator
+from bsn.tasks.model import default_forward_weight, divergences, drop_onto_floor
 
 
 def speed_band(velocity: float, target: float) -> float:
@@ -75,6 +78,10 @@ class WalkEnv(TaskEnv):
         else:  # a speed band pays at most 1 per step, as the healthy reward does
             self.forward_weight = 1.0 if self.params.target_speed is not None else default_forward_weight(self.built)
         self._feet = self.built.feet
+        self._gait: TrotGenerator | None = self.built.gait
+        if self._gait is not None:
+            self._pose_bias = m.actuator_biasprm[:, 0].copy()  # kp x the standing pose: the set points' centre
+            self._kp = -m.actuator_biasprm[:, 1].copy()
         self._foot_of_geom = {int(g): i for i, geoms in enumerate(self._feet) for g in geoms}
         self._robot_geoms = set(int(g) for g in self.built.robot_geoms)
         self._air_seconds = np.zeros(len(self._feet))
@@ -110,6 +117,20 @@ class WalkEnv(TaskEnv):
         low, high = self.healthy_z
         finite = bool(np.isfinite(self.data.qpos).all() and np.isfinite(self.data.qvel).all())
         return bool(finite and low <= height <= high and self.upright() >= self.params.min_upright)
+
+    def simulate(self, action: np.ndarray) -> bool:
+        """With a gait, each substep first moves the servos' set points to the generator's offsets at that
+        time (the actuators' constant bias is kp x the set point), so the lift is smooth at any control rate."""
+        if self._gait is None:
+            return super().simulate(action)
+        model, data = self.model, self.data
+        before = divergences(data)
+        data.ctrl[:] = action
+        for _ in range(self.frame_skip):
+            model.actuator_biasprm[:, 0] = self._pose_bias + self._kp * self._gait.offsets(data.time)
+            mujoco.mj_step(model, data)
+        mujoco.mj_rnePostConstraint(model, data)  # as Gymnasium's do_simulation leaves the data
+        return divergences(data) == before
 
     def step(self, action):
         x_before = float(self.data.qpos[self._base])
@@ -195,6 +216,7 @@ class WalkEnv(TaskEnv):
         mujoco.mju_quat2Mat(rot, data.qpos[self._base + 3 : self._base + 7])
         to_base = rot.reshape(3, 3).T  # world -> base frame
         dof = int(self.model.jnt_dofadr[self._free_joint])
+        clock = [] if self._gait is None else self._gait.clock(data.time)
         return np.concatenate(
             [
                 [data.qpos[self._base + 2] - built.floor_z],
@@ -204,5 +226,6 @@ class WalkEnv(TaskEnv):
                 data.qpos[built.servo_qpos] - built.default_pose,
                 data.qvel[built.servo_dof],
                 (data.ctrl - self._centre) / self._half_range,
+                clock,
             ]
         ).astype(np.float64)

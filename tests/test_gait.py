@@ -1,0 +1,122 @@
+"""walk's trot generator (bsn/tasks/gait.py): the lift it solves, the gait it makes, what the policy sees."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from pydantic import ValidationError
+
+import bsn.tasks  # noqa: F401  (registers bsn/Walk-v0)
+from bsn.errors import RobotModelError
+from bsn.spec.tasks import WalkTask
+from bsn.tasks.model import build
+from bsn.training import envs
+from conftest import ROOT
+
+QUADRUPED = ROOT / "examples" / "new_robot" / "quadruped.urdf"
+
+
+def trotting(**params):
+    return gym.make("bsn/Walk-v0", model=str(QUADRUPED), gait="trot", **params)
+
+
+def test_the_solved_joint_change_lifts_each_sole_straight_up():
+    built = build(QUADRUPED, WalkTask(gait="trot"))
+    gait, model = built.gait, built.model
+    data = mujoco.MjData(model)
+
+    def sole_in_base(geom: int, height: float) -> np.ndarray:
+        data.qpos[:] = built.start_qpos
+        data.qpos[built.servo_qpos] += height * gait.directions[f]
+        mujoco.mj_kinematics(model, data)
+        return data.xmat[built.base].reshape(3, 3).T @ (data.geom_xpos[geom] - data.xpos[built.base])
+
+    for f, geoms in enumerate(built.feet):
+        sole = int(geoms[0])  # the fixture's feet are one sphere each
+        # per metre of a small lift (the solve is linear in the angles: a 2 mm lift is 1.4% off by curvature)
+        moved = (sole_in_base(sole, 5e-4) - sole_in_base(sole, 0.0)) / 5e-4
+        assert moved == pytest.approx([0.0, 0.0, 1.0], abs=0.01), (f, moved)
+        assert np.count_nonzero(gait.directions[f]) == 2  # only the foot's own leg (two joints) moves
+
+
+def test_with_zero_action_the_robot_trots_in_place_in_diagonal_pairs_for_a_whole_episode():
+    env = trotting(reset_noise=0.0)
+    walk = env.unwrapped
+    assert walk._gait.phases.tolist() == [0.0, np.pi, np.pi, 0.0]  # FR, FL, RR, RL: FR with RL, FL with RR
+    env.reset(seed=0)
+    down, heights = [], []
+    for _ in range(1000):
+        _, _, terminated, truncated, _ = env.step(walk._centre)
+        assert not terminated
+        down.append(walk.feet_in_contact())
+        heights.append(walk.data.qpos[2] - walk.built.floor_z)
+    assert truncated  # the whole episode, upright and at its height
+    down = np.array(down, dtype=float)
+    assert (down.mean(axis=0) < 0.8).all() and (down.mean(axis=0) > 0.3).all()  # every foot swings, every foot stands
+    corr = np.corrcoef(down[100:].T)
+    assert corr[0, 3] > 0.8 and corr[1, 2] > 0.8  # the diagonals move together
+    assert corr[0, 1] < -0.5 and corr[2, 3] < -0.5  # and against each other
+    assert min(heights[100:]) > 0.8 * walk.built.standing_height
+
+
+def test_the_generator_moves_the_set_points_and_the_actions_add_to_it():
+    env = trotting(reset_noise=0.0)
+    walk = env.unwrapped
+    env.reset(seed=0)
+    gait, model = walk._gait, walk.model
+    quarter = gait.period / 4  # FR and RL at the top of their swing, FL and RR on the floor
+    while walk.data.time + walk.dt <= quarter + 1e-9:
+        env.step(walk._centre)
+    walk.simulate(walk._centre)
+    t = walk.data.time - model.opt.timestep  # the last substep's set point
+    kp = -model.actuator_biasprm[:, 1]
+    set_point = model.actuator_biasprm[:, 0] / kp
+    assert set_point == pytest.approx(walk.built.default_pose + gait.offsets(t))
+    assert gait.heights(quarter) == pytest.approx([gait.lift, 0, 0, gait.lift])
+    # an action of +1 moves the target by the action scale on top of the generator's set point
+    force = model.actuator_gainprm[:, 0] * 1.0 + model.actuator_biasprm[:, 0]
+    assert force / kp == pytest.approx(set_point + walk.params.action_scale)
+
+
+def test_the_observation_ends_with_the_gait_clock_and_passes_check_env():
+    env = trotting()
+    plain = gym.make("bsn/Walk-v0", model=str(QUADRUPED))
+    obs, _ = env.reset(seed=0)
+    assert obs.shape[0] == plain.reset(seed=0)[0].shape[0] + 2
+    assert obs[-2:] == pytest.approx([0.0, 1.0])
+    for _ in range(3):
+        obs = env.step(env.unwrapped._centre)[0]
+    angle = 2 * np.pi * env.unwrapped.data.time / env.unwrapped._gait.period
+    assert obs[-2:] == pytest.approx([np.sin(angle), np.cos(angle)])
+    check_env(trotting().unwrapped, skip_render_check=True)
+
+
+def test_a_resumed_episode_trots_on_exactly():
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-0.5, 0.5, (40, 8))
+    env = trotting(reset_noise=0.0)
+    walk = env.unwrapped
+    env.reset(seed=1)
+    for a in actions[:20]:
+        env.step(walk._centre + walk._half_range * a)
+    state = envs.snapshot(env)
+    expected = [env.step(walk._centre + walk._half_range * a)[0] for a in actions[20:]]
+    fresh = trotting(reset_noise=0.0)
+    fresh.reset(seed=99)
+    assert envs.restore(fresh, state)
+    got = [fresh.step(walk._centre + walk._half_range * a)[0] for a in actions[20:]]
+    assert all(np.array_equal(g, e) for g, e in zip(got, expected, strict=True))
+
+
+def test_a_gait_needs_servos_and_two_or_four_feet_and_sane_values():
+    with pytest.raises(RobotModelError, match="trot moves the PD servos' set points"):
+        build(QUADRUPED, WalkTask(gait="trot", actuation="torque"))
+    with pytest.raises(RobotModelError, match="trot needs 2 or 4 feet and found 3"):
+        build(QUADRUPED, WalkTask(gait="trot", feet=["FR_foot", "FL_foot", "RR_foot"]))
+    assert len(build(QUADRUPED, WalkTask(gait="trot", feet=["F._foot"])).gait.phases) == 2
+    for bad in ({"gait": "gallop"}, {"gait_period": 0}, {"gait_lift": 1.5}):
+        with pytest.raises(ValidationError):
+            WalkTask(**bad)
