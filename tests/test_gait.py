@@ -23,23 +23,36 @@ def trotting(**params):
     return gym.make("bsn/Walk-v0", model=str(QUADRUPED), gait="trot", **params)
 
 
-def test_the_solved_joint_change_lifts_each_sole_straight_up():
-    built = build(QUADRUPED, WalkTask(gait="trot"))
+@pytest.mark.parametrize("lift", [0.15, 0.3])
+def test_the_solved_angles_hold_each_sole_straight_above_its_standing_place(lift):
+    built = build(QUADRUPED, WalkTask(gait="trot", gait_lift=lift))
     gait, model = built.gait, built.model
     data = mujoco.MjData(model)
+    standing = built.start_qpos[built.servo_qpos]
 
-    def sole_in_base(geom: int, height: float) -> np.ndarray:
+    def sole_in_base(geom: int, offsets: np.ndarray) -> np.ndarray:
         data.qpos[:] = built.start_qpos
-        data.qpos[built.servo_qpos] += height * gait.directions[f]
+        data.qpos[built.servo_qpos] = standing + offsets
         mujoco.mj_kinematics(model, data)
         return data.xmat[built.base].reshape(3, 3).T @ (data.geom_xpos[geom] - data.xpos[built.base])
 
+    assert gait.lift == pytest.approx(lift * built.standing_height)
     for f, geoms in enumerate(built.feet):
         sole = int(geoms[0])  # the fixture's feet are one sphere each
-        # per metre of a small lift (the solve is linear in the angles: a 2 mm lift is 1.4% off by curvature)
-        moved = (sole_in_base(sole, 5e-4) - sole_in_base(sole, 0.0)) / 5e-4
-        assert moved == pytest.approx([0.0, 0.0, 1.0], abs=0.01), (f, moved)
-        assert np.count_nonzero(gait.directions[f]) == 2  # only the foot's own leg (two joints) moves
+        start = sole_in_base(sole, np.zeros(model.nu))
+        for k in range(gait.angles.shape[1]):
+            height = gait.lift * k / (gait.angles.shape[1] - 1)
+            assert sole_in_base(sole, gait.angles[f, k]) - start == pytest.approx([0, 0, height], abs=1e-4), (f, k)
+        assert np.count_nonzero(gait.angles[f, -1]) == 2  # only the foot's own leg (two joints) moves
+    # between the solved heights the offsets interpolate: at the top of FR's swing they are its top row
+    assert gait.offsets(gait.period / 4) == pytest.approx(gait.angles[0, -1] + gait.angles[3, -1])
+
+
+def test_a_lift_beyond_the_legs_reach_is_refused():
+    with pytest.raises(
+        RobotModelError, match=r"cannot be lifted 0\.\d+ m above its standing place.*lower task.gait_lift"
+    ):
+        build(QUADRUPED, WalkTask(gait="trot", gait_lift=1.0))
 
 
 def test_with_zero_action_the_robot_trots_in_place_in_diagonal_pairs_for_a_whole_episode():

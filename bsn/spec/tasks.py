@@ -115,22 +115,6 @@ class WalkTask(_TaskParams):
         "subtree's collision geoms. Default: every body at the end of a chain below the base that has a "
         "collision geom (Go1's calf bodies hold its feet; a humanoid's hands count too, so name its feet).",
     )
-    gait: Literal["none", "trot"] = Field(
-        "none",
-        description="'trot' (actuation position only): a trot generator moves the servos' set points as well, "
-        "lifting each foot by gait_lift x the standing height for half of every gait_period, the diagonal pairs "
-        "(a biped's two feet) in turn, and the policy's actions add to it (Iscen et al. 2018's policy-modulated "
-        "trajectory generator; ANYmal's foot-height generator, Lee et al. 2020); the observation gains the "
-        "cycle's clock, sin and cos of 2 pi t / gait_period. The lift's joint angles are solved from each leg's "
-        "Jacobian at the standing pose (bsn/tasks/gait.py). Default 'none'.",
-    )
-    gait_period: Number = Field(0.5, gt=0, le=5, description="trot: seconds per gait cycle (Go1 trots at about 2 Hz).")
-    gait_lift: Number = Field(
-        0.15,
-        ge=0,
-        le=1,
-        description="trot: each foot's lift at the top of its swing, as a fraction of the standing height.",
-    )
     healthy_reward: Number = Field(1.0, description="Reward for every step the robot is healthy.")
     healthy_z: tuple[Annotated[Number, Field(ge=0)], Annotated[Number, Field(ge=0)]] | None = Field(
         None,
@@ -177,6 +161,22 @@ class WalkTask(_TaskParams):
         description="position: joint name -> angle (rad) of the standing pose the targets centre on (default: "
         "keyframe 0 where the model has one, else the zero pose clipped into every joint's range); joints not "
         "named take the default's value. The pose is settled on the floor and checked to stand.",
+    )
+    gait: Literal["none", "trot"] = Field(
+        "none",
+        description="'trot' (actuation position only): a trot generator moves the servos' set points as well, "
+        "lifting each foot by gait_lift x the standing height for half of every gait_period, the diagonal pairs "
+        "(a biped's two feet) in turn, and the policy's actions add to it (Iscen et al. 2018's policy-modulated "
+        "trajectory generator; ANYmal's foot-height generator, Lee et al. 2020); the observation gains the "
+        "cycle's clock, sin and cos of 2 pi t / gait_period. The lift's joint angles are solved by inverse "
+        "kinematics from the standing pose (bsn/tasks/gait.py). Default 'none'.",
+    )
+    gait_period: Number = Field(0.5, gt=0, le=5, description="trot: seconds per gait cycle (Go1 trots at about 2 Hz).")
+    gait_lift: Number = Field(
+        0.15,
+        ge=0,
+        le=1,
+        description="trot: each foot's lift at the top of its swing, as a fraction of the standing height.",
     )
 
     @model_validator(mode="after")

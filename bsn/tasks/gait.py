@@ -3,9 +3,10 @@
 The policy-modulated trajectory generator of Iscen et al. 2018 (PMTG) and of ANYmal's rough-terrain
 policies (Lee et al. 2020: a periodic foot-height generator, the policy's actions added to it), here in
 joint space and for any leg bsn finds: for each foot, the joint-angle change that raises it straight up
-is solved from the leg's Jacobian at the standing pose (least squares over the leg's servos, so a 2- or
-3-joint leg both work), and the generator lifts each foot by `lift x max(0, sin(2 pi t / period + phase))`
-(half the cycle in the air, half on the floor). Trot's phases: the diagonal pairs alternate (front-right
+is solved by inverse kinematics from the standing pose (damped least squares over the leg's servos, inside
+their ranges, at ten heights up to the top of the swing: a 2- or 3-joint leg, bent or nearly straight),
+and the generator lifts each foot by `lift x max(0, sin(2 pi t / period + phase))` (half the cycle in
+the air, half on the floor). Trot's phases: the diagonal pairs alternate (front-right
 with rear-left, then front-left with rear-right); a biped's two feet alternate. The policy sees the clock
 (sin and cos of 2 pi t / period) and adds its actions on top: with zero action the robot marches in
 place; moving forward is what it learns.
@@ -18,6 +19,8 @@ import numpy as np
 
 from bsn.errors import RobotModelError
 from bsn.tasks.model import TaskModel
+
+LIFT_STEPS = 10  # heights the lift is solved at, from the floor to the top of the swing; linear in between
 
 
 class TrotGenerator:
@@ -40,28 +43,32 @@ class TrotGenerator:
         data = mujoco.MjData(model)
         data.qpos[:] = built.start_qpos
         mujoco.mj_kinematics(model, data)
-        mujoco.mj_comPos(model, data)
-        base_rot = data.xmat[built.base].reshape(3, 3)
-        servo_dofs = [int(d) for d in built.servo_dof]
-        self.directions = np.zeros((len(feet), model.nu))  # radians per metre of lift, per foot
+        base_rot = data.xmat[built.base].reshape(3, 3).copy()
+        base_pos = data.xpos[built.base].copy()
+        # angles[f, k]: the servos' offsets that hold foot f k / LIFT_STEPS of the lift above its standing place
+        self.angles = np.zeros((len(feet), LIFT_STEPS + 1, model.nu))
         self.phases = np.zeros(len(feet))
         for f, geoms in enumerate(feet):
             sole = int(geoms[np.argmin(data.geom_xpos[geoms, 2])])  # the foot's lowest geom: what lifts off
-            body = int(model.geom_bodyid[sole])
-            jacp = np.zeros((3, model.nv))
-            mujoco.mj_jac(model, data, jacp, None, data.geom_xpos[sole], body)
-            leg = [i for i, d in enumerate(servo_dofs) if np.any(jacp[:, d] != 0)]
-            if not leg:
-                name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, body)
-                raise RobotModelError(f"{built.source}: task.gait: no servo moves foot {name!r}")
-            # The joint change that moves the sole (0, 0, 1) m in the base's frame, least squares over the leg.
-            in_base = base_rot.T @ jacp[:, [servo_dofs[i] for i in leg]]
-            change, *_ = np.linalg.lstsq(in_base, np.array([0.0, 0.0, 1.0]), rcond=None)
-            self.directions[f, leg] = change
-            x, y, _ = base_rot.T @ (data.geom_xpos[sole] - data.xpos[built.base])
+            leg = _leg_servos(built, data, sole)
+            start = base_rot.T @ (data.geom_xpos[sole] - base_pos)
+            x, y, _ = start
             # Trot: the pair front-left + rear-right (x y > 0) is half a cycle after the other diagonal;
             # two feet: the left one is.
             self.phases[f] = np.pi if (x * y > 0 if len(feet) == 4 else y > 0) else 0.0
+            standing = built.start_qpos[built.servo_qpos].copy()
+            q = standing
+            for k in range(1, LIFT_STEPS + 1):  # each height from the last one's solution
+                goal = start + np.array([0.0, 0.0, self.lift * k / LIFT_STEPS])
+                q, miss = _reach(built, data, sole, leg, q, goal, base_rot, base_pos)
+                if miss > max(0.1 * self.lift, 1e-3):
+                    name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(model.geom_bodyid[sole]))
+                    raise RobotModelError(
+                        f"{built.source}: task.gait: foot {name!r} cannot be lifted {goal[2] - start[2]:.3f} m "
+                        f"above its standing place within its joints' ranges (it misses by {miss:.3f} m); "
+                        "lower task.gait_lift"
+                    )
+                self.angles[f, k] = q - standing  # only the leg's servos moved
 
     def clock(self, t: float) -> np.ndarray:
         """What the policy sees of the cycle: sin and cos of 2 pi t / period."""
@@ -73,5 +80,52 @@ class TrotGenerator:
         return self.lift * np.maximum(0.0, np.sin(2.0 * np.pi * t / self.period + self.phases))
 
     def offsets(self, t: float) -> np.ndarray:
-        """The servos' set-point offsets in radians at time t."""
-        return self.heights(t) @ self.directions
+        """The servos' set-point offsets in radians at time t: each foot's solved angles at its height."""
+        if self.lift == 0:
+            return np.zeros(self.angles.shape[2])
+        step = np.clip(self.heights(t) / self.lift * LIFT_STEPS, 0.0, LIFT_STEPS)
+        below = np.minimum(step.astype(int), LIFT_STEPS - 1)
+        above = (step - below)[:, None]
+        feet = np.arange(len(step))
+        return np.sum((1 - above) * self.angles[feet, below] + above * self.angles[feet, below + 1], axis=0)
+
+
+def _leg_servos(built: TaskModel, data: mujoco.MjData, sole: int) -> list[int]:
+    """The servos (actuator indices) whose joints move the geom `sole`: its leg."""
+    model = built.model
+    jacp = np.zeros((3, model.nv))
+    mujoco.mj_comPos(model, data)
+    mujoco.mj_jac(model, data, jacp, None, data.geom_xpos[sole], int(model.geom_bodyid[sole]))
+    leg = [i for i, d in enumerate(built.servo_dof) if np.any(jacp[:, int(d)] != 0)]
+    if not leg:
+        name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(model.geom_bodyid[sole]))
+        raise RobotModelError(f"{built.source}: task.gait: no servo moves foot {name!r}")
+    return leg
+
+
+def _reach(built, data, sole, leg, q, goal, base_rot, base_pos, iterations: int = 100) -> tuple[np.ndarray, float]:
+    """Damped least squares from servo angles q (the base held at its start pose) until the sole's centre is at
+    `goal` in the base's frame, inside the joints' ranges: the angles and how far the sole still is from it."""
+    model = built.model
+    joints = model.actuator_trnid[leg, 0]
+    limited = model.jnt_limited[joints].astype(bool)
+    low = np.where(limited, model.jnt_range[joints, 0], -np.inf)
+    high = np.where(limited, model.jnt_range[joints, 1], np.inf)
+    dofs = [int(built.servo_dof[i]) for i in leg]
+    q = q.copy()
+    jacp = np.zeros((3, model.nv))
+    miss = np.inf
+    for _ in range(iterations):
+        data.qpos[:] = built.start_qpos
+        data.qpos[built.servo_qpos] = q
+        mujoco.mj_kinematics(model, data)
+        error = goal - base_rot.T @ (data.geom_xpos[sole] - base_pos)
+        miss = float(np.linalg.norm(error))
+        if miss < 1e-5:
+            break
+        mujoco.mj_comPos(model, data)
+        mujoco.mj_jac(model, data, jacp, None, data.geom_xpos[sole], int(model.geom_bodyid[sole]))
+        jac = base_rot.T @ jacp[:, dofs]
+        step = jac.T @ np.linalg.solve(jac @ jac.T + 1e-4 * np.eye(3), error)
+        q[leg] = np.clip(q[leg] + step, low, high)
+    return q, miss
