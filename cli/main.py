@@ -465,8 +465,10 @@ def results_export(
 ) -> None:
     """Write every evaluation of a workspace to OUT/ENV_evaluations.csv, one row per (algo, seed, step);
     rows already in the file that the workspace no longer has are kept. With RUN_DIRS: their
-    evaluations (algo = each spec's name) into OUT/ENV_evaluations.csv for the one --env given."""
+    evaluations (algo = each spec's name) into OUT/ENV_evaluations.csv for the one --env given, and where
+    they measured it each episode's forward distance into OUT/ENV_forward.csv."""
     from bsn.study import diagnostics as tactic_diagnostics
+    from bsn.study import forward
     from bsn.study.evaluations import export, export_runs, from_run_dirs
     from bsn.study.results import ResultsDB
 
@@ -477,6 +479,9 @@ def results_export(
             done = export(from_run_dirs(run_dirs), out_dir, env[0])
             out.print(f"{done.path}: {done.rows} rows ({done.added} new, {done.changed} changed)", soft_wrap=True)
             _print_tactics(*tactic_diagnostics.export(tactic_diagnostics.from_run_dirs(run_dirs), out_dir, env[0]))
+            path, rows = forward.export(forward.from_run_dirs(run_dirs), out_dir, env[0])
+            if rows:
+                out.print(f"{path}: {rows} rows of forward distance per evaluation episode", soft_wrap=True)
         return
     with _user_errors():
         db = ResultsDB.open_existing(workspace)

@@ -168,7 +168,7 @@ def test_a_stop_during_an_evaluation_is_evaluated_again_on_resume(
     with monkeypatch.context() as patch:
         on_eval = recorded.append
         if stopped_in == "the episodes":
-            patch.setattr(trainer_module, "evaluate", stop_in_evaluation(trainer_module.evaluate))
+            patch.setattr(trainer_module, "evaluate_episodes", stop_in_evaluation(trainer_module.evaluate_episodes))
         elif stopped_in == "the results store's write":
             on_eval = stop_in_evaluation(recorded.append)
         else:  # the row is in the CSV, then the stop: the resumed run must not write it twice

@@ -109,18 +109,22 @@ class RunDir:
         return found[-1]
 
     def evaluations(self) -> list[dict]:
-        """evaluations.csv as records {"step", "mean", "std", "returns"}."""
+        """evaluations.csv as records {"step", "mean", "std", "returns"}, with "forward" (metres per
+        episode) where the run measured it."""
         if not self.evaluations_file.is_file():
             return []
-        return [
-            {
+        records = []
+        for r in read_csv(self.evaluations_file):
+            record = {
                 "step": int(float(r["step"])),
                 "mean": float(r["mean_return"]),
                 "std": float(r["std_return"]),
                 "returns": [float(x) for x in r["returns"].split()],
             }
-            for r in read_csv(self.evaluations_file)
-        ]
+            if r.get("forward"):
+                record["forward"] = [float(x) for x in r["forward"].split()]
+            records.append(record)
+        return records
 
 
 def package_versions() -> dict[str, str]:

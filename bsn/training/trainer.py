@@ -30,7 +30,7 @@ from bsn.training import envs
 from bsn.training import runtime as runtimes
 from bsn.training.agent import BSACAgent
 from bsn.training.buffer import ReplayBuffer
-from bsn.training.evaluation import EVAL_SEED_OFFSET, evaluate, evaluation_record, evaluation_row
+from bsn.training.evaluation import EVAL_SEED_OFFSET, evaluate_episodes, evaluation_record, evaluation_row
 from bsn.training.exploration import ColoredNoise
 from bsn.training.progress import Progress
 from bsn.training.signals import HeldSignals
@@ -272,16 +272,21 @@ class Trainer:
             o = torch.as_tensor(obs, dtype=torch.float32, device=self.device).unsqueeze(0)
             return actor.to_env(actor.act(o, deterministic=True))[0].cpu().numpy()
 
-        returns = evaluate(policy, self.eval_env, self.cfg.eval_episodes, self.seed + EVAL_SEED_OFFSET)
-        record = evaluation_record(self.step, returns)
+        episodes = evaluate_episodes(policy, self.eval_env, self.cfg.eval_episodes, self.seed + EVAL_SEED_OFFSET)
+        record = evaluation_record(self.step, episodes.returns, episodes.forward)
         # Kept last, once the results store and the CSV have it: a stop in between leaves the
         # evaluation out of the checkpoint, and the resumed run does it again (the same returns:
         # fixed episode seeds, a deterministic policy) instead of never.
         if self.on_eval is not None:
             self.on_eval(record)  # e.g. bsn compare's results store: it replaces a step's row
-        self.eval_log.write(evaluation_row(record))
+        row = evaluation_row(record)
+        if self.eval_log.fields is not None and "forward" not in self.eval_log.fields:
+            row.pop("forward", None)  # a run begun before evaluations measured the distance keeps its columns
+        self.eval_log.write(row)
         self.evaluations.append(record)
         self._writer().add_scalar("eval/mean_return", record["mean"], self.step)
+        if "forward" in record:
+            self._writer().add_scalar("eval/mean_forward_m", float(np.mean(record["forward"])), self.step)
 
     def _writer(self):
         if self._tb is None:

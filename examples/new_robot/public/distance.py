@@ -3,7 +3,9 @@ and the forward distance of the base (x at the end minus x at the start).
 
     .venv/bin/python examples/new_robot/public/distance.py RUN_DIR [--episodes 10] [--seed 0]
 
-Episode k is reset with seed SEED + k, as `bsn eval` does.
+Episode k is reset with seed SEED + k, as `bsn eval` does. It replays a checkpoint with today's code;
+runs trained since evaluations measured the distance have it for every evaluation already (the
+`forward` column of evaluations.csv, exported by `bsn results export` as ENV_forward.csv).
 """
 
 from __future__ import annotations

@@ -1,0 +1,100 @@
+"""How far each evaluation episode went: the forward distances of walk runs, committed beside the returns.
+
+A walk return mixes staying up, moving and the control cost, so it cannot say whether a robot walked
+(a Go1 that stands still earns 900 of a walking one's 1,000). Every evaluation of an env that reports
+the base's `x_position` also records each episode's forward distance (bsn.training.evaluation), and
+`bsn results export RUN_DIRS --env NAME` keeps them in git as OUT/NAME_forward.csv, one row per
+(algo, seed, step):
+
+    algo, seed, step, mean_forward, forward, commit
+
+`forward` holds every episode's distance in metres (x at the end minus x at the reset, space-separated,
+3 decimals), in the order of the evaluations' `returns`.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Iterable
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from bsn.storage.run_dir import RunDir, read_json
+from bsn.study.evaluations import read_table
+
+FIELDS = ("algo", "seed", "step", "mean_forward", "forward", "commit")
+SUFFIX = "_forward.csv"
+
+
+class ForwardRow(NamedTuple):
+    algo: str
+    seed: int
+    step: int
+    forward: tuple[float, ...]  # metres, one per evaluation episode
+    commit: str
+
+    @property
+    def key(self) -> tuple[str, int, int]:
+        return self.algo, self.seed, self.step
+
+    @property
+    def mean(self) -> float:
+        return float(np.mean(self.forward))
+
+
+def csv_path(folder: str | Path, env: str) -> Path:
+    return Path(folder) / f"{env}{SUFFIX}"
+
+
+def from_run_dirs(run_dirs: Iterable[str | Path]) -> list[ForwardRow]:
+    """The measured distances of `bsn train` run directories (algo = the spec's name); a run, or an
+    evaluation, that measured none has no rows."""
+    rows = []
+    for path in run_dirs:
+        run = RunDir(path)
+        config = run.config()
+        versions = read_json(run.versions_file) if run.versions_file.is_file() else {}
+        for e in run.evaluations():
+            if "forward" in e:
+                rows.append(
+                    ForwardRow(
+                        config["spec"]["name"],
+                        int(config["seed"]),
+                        e["step"],
+                        tuple(e["forward"]),
+                        versions.get("commit", "unknown"),
+                    )
+                )
+    return sorted(rows, key=lambda r: r.key)
+
+
+def read(path: str | Path) -> list[ForwardRow]:
+    def make(r: dict) -> ForwardRow:
+        return ForwardRow(
+            r["algo"], int(r["seed"]), int(r["step"]), tuple(float(x) for x in r["forward"].split()), r["commit"]
+        )
+
+    return read_table(Path(path), FIELDS, "a forward-distance", make)
+
+
+def export(rows: Iterable[ForwardRow], folder: str | Path, env: str) -> tuple[Path, int]:
+    """Write (or update) FOLDER/ENV_forward.csv: each (algo, seed) in `rows` replaces that run's rows as a
+    whole, the file's other runs are kept. Returns (path, rows in the file); no file when there are none."""
+    path = csv_path(folder, env)
+    new = list(rows)
+    replaced = {(r.algo, r.seed) for r in new}
+    kept = [r for r in (read(path) if path.exists() else []) if (r.algo, r.seed) not in replaced]
+    merged = sorted(kept + new, key=lambda r: r.key)
+    if not merged:
+        return path, 0
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f, lineterminator="\n")  # \n: the file lives in git
+        writer.writerow(FIELDS)
+        for r in merged:
+            writer.writerow(
+                [r.algo, r.seed, r.step, f"{r.mean:.3f}", " ".join(f"{x:.3f}" for x in r.forward), r.commit]
+            )
+    return path, len(merged)
