@@ -31,8 +31,20 @@ TINY = (
 )
 
 
+class Shifted(gym.Wrapper):
+    """Reports every x_position 5 m further on: an env whose episodes do not start at x = 0."""
+
+    def reset(self, **kwargs):
+        obs, info = self.env.reset(**kwargs)
+        return obs, {**info, "x_position": info["x_position"] + 5.0}
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        return obs, reward, terminated, truncated, {**info, "x_position": info["x_position"] + 5.0}
+
+
 def test_each_episodes_distance_is_where_it_ended_minus_where_it_was_reset():
-    env = gym.make("bsn/Walk-v0", model=str(QUADRUPED), max_episode_steps=40)
+    env = Shifted(gym.make("bsn/Walk-v0", model=str(QUADRUPED), max_episode_steps=40))
     push = np.linspace(-1, 1, env.action_space.shape[0]).astype(np.float32)
 
     def policy(obs):
@@ -49,6 +61,7 @@ def test_each_episodes_distance_is_where_it_ended_minus_where_it_was_reset():
             done = terminated or truncated
         expected.append(info["x_position"] - start)
     assert episodes.forward == pytest.approx(expected) and any(abs(d) > 1e-3 for d in expected)
+    assert all(abs(d) < 4 for d in episodes.forward)  # distances, not places
     assert evaluate(policy, env, 3, seed=7) == episodes.returns
 
 

@@ -25,6 +25,7 @@ def trotting(**params):
 
 @pytest.mark.parametrize("lift", [0.15, 0.3])
 def test_the_solved_angles_hold_each_sole_straight_above_its_standing_place(lift):
+    """Straight up in the world: along world z as the settled (slightly tilted) base sees it."""
     built = build(QUADRUPED, WalkTask(gait="trot", gait_lift=lift))
     gait, model = built.gait, built.model
     data = mujoco.MjData(model)
@@ -37,15 +38,24 @@ def test_the_solved_angles_hold_each_sole_straight_above_its_standing_place(lift
         return data.xmat[built.base].reshape(3, 3).T @ (data.geom_xpos[geom] - data.xpos[built.base])
 
     assert gait.lift == pytest.approx(lift * built.standing_height)
+    data.qpos[:] = built.start_qpos
+    mujoco.mj_kinematics(model, data)
+    up = data.xmat[built.base].reshape(3, 3).T @ np.array([0.0, 0.0, 1.0])  # world up, as the settled base sees it
+    assert up[2] > 0.99
     for f, geoms in enumerate(built.feet):
         sole = int(geoms[0])  # the fixture's feet are one sphere each
         start = sole_in_base(sole, np.zeros(model.nu))
         for k in range(gait.angles.shape[1]):
             height = gait.lift * k / (gait.angles.shape[1] - 1)
-            assert sole_in_base(sole, gait.angles[f, k]) - start == pytest.approx([0, 0, height], abs=1e-4), (f, k)
+            assert sole_in_base(sole, gait.angles[f, k]) - start == pytest.approx(height * up, abs=1e-4), (f, k)
         assert np.count_nonzero(gait.angles[f, -1]) == 2  # only the foot's own leg (two joints) moves
-    # between the solved heights the offsets interpolate: at the top of FR's swing they are its top row
+    # between the solved heights the offsets interpolate: at the top of FR's swing they are its top row,
+    # at 55% of the lift halfway between the rows of 50% and 60%
     assert gait.offsets(gait.period / 4) == pytest.approx(gait.angles[0, -1] + gait.angles[3, -1])
+    t = np.arcsin(0.55) * gait.period / (2 * np.pi)
+    assert gait.heights(t)[0] == pytest.approx(0.55 * gait.lift)
+    halfway = (gait.angles[:, 5] + gait.angles[:, 6]) / 2
+    assert gait.offsets(t) == pytest.approx(halfway[0] + halfway[3])
 
 
 def test_a_lift_beyond_the_legs_reach_is_refused():
@@ -76,7 +86,7 @@ def test_with_zero_action_the_robot_trots_in_place_in_diagonal_pairs_for_a_whole
 
 
 def test_the_generator_moves_the_set_points_and_the_actions_add_to_it():
-    env = trotting(reset_noise=0.0)
+    env = trotting(reset_noise=0.0, default_pose={f"{leg}_calf_joint": 0.5 for leg in ("FR", "FL", "RR", "RL")})
     walk = env.unwrapped
     env.reset(seed=0)
     gait, model = walk._gait, walk.model
@@ -124,12 +134,37 @@ def test_a_resumed_episode_trots_on_exactly():
     assert all(np.array_equal(g, e) for g, e in zip(got, expected, strict=True))
 
 
+PUBLIC = ROOT / "examples" / "new_robot" / "public"
+
+
+@pytest.mark.parametrize("robot", ["go1", "spot"])
+def test_public_quadrupeds_trot_in_place_at_zero_action(robot):
+    """Go1 (12.7 kg) and Spot (about 50 kg) from bare description files (make_bare_models.py makes them;
+    skipped where it has not run): up and upright for the whole episode, every foot swinging."""
+    model = PUBLIC / f"{robot}.xml"
+    if not model.is_file():
+        pytest.skip(f"{model} not made (scripts/fetch_robot_models.sh, then make_bare_models.py)")
+    env = gym.make("bsn/Walk-v0", model=str(model), gait="trot")
+    walk = env.unwrapped
+    env.reset(seed=0)
+    down = []
+    for _ in range(1000):
+        _, _, terminated, truncated, _ = env.step(walk._centre)
+        assert not terminated
+        down.append(walk.feet_in_contact())
+    assert truncated and walk.upright() > 0.95
+    share = np.mean(down, axis=0)
+    assert (share < 0.85).all() and (share > 0.3).all()
+
+
 def test_a_gait_needs_servos_and_two_or_four_feet_and_sane_values():
     with pytest.raises(RobotModelError, match="trot moves the PD servos' set points"):
         build(QUADRUPED, WalkTask(gait="trot", actuation="torque"))
     with pytest.raises(RobotModelError, match="trot needs 2 or 4 feet and found 3"):
         build(QUADRUPED, WalkTask(gait="trot", feet=["FR_foot", "FL_foot", "RR_foot"]))
-    assert len(build(QUADRUPED, WalkTask(gait="trot", feet=["F._foot"])).gait.phases) == 2
+    assert build(QUADRUPED, WalkTask(gait="trot", feet=["F._foot"])).gait.phases.tolist() == [0.0, np.pi]  # FR, FL
+    with pytest.raises(RobotModelError, match="one foot left and one right"):
+        build(QUADRUPED, WalkTask(gait="trot", feet=["FR_foot", "RR_foot"]))
     for bad in ({"gait": "gallop"}, {"gait_period": 0}, {"gait_lift": 1.5}):
         with pytest.raises(ValidationError):
             WalkTask(**bad)

@@ -181,6 +181,7 @@ def test_a_diverged_step_ends_the_episode_without_reward():
         _, reward, terminated, _, info = env.step(np.zeros(8, dtype=np.float32))
     assert terminated and info["x_velocity"] == 0 and info["reward_survive"] == 0
     assert reward == pytest.approx(info["reward_ctrl"])
+    assert info["x_position"] == -5.0  # where it was, not qpos0's place: an evaluation's distance stays honest
 
 
 def test_a_base_at_foot_level_is_refused_for_walk_unless_healthy_z_is_given(tmp_path):
@@ -348,6 +349,10 @@ def test_named_feet_replace_the_chain_ends_and_a_bad_name_is_refused_where_it_en
         build(QUADRUPED, WalkTask(feet=["paw"]))
     with pytest.raises(RobotModelError, match="not a regular expression"):
         build(QUADRUPED, WalkTask(feet=["foot("]))
+    with pytest.raises(RobotModelError, match="'foot' matches no body"):  # whole names only
+        build(QUADRUPED, WalkTask(feet=["foot"]))
+    with pytest.raises(RobotModelError, match="body 'FR_foot' is part of foot 'FR_calf'; name one of them"):
+        build(QUADRUPED, WalkTask(feet=[".*_calf", ".*_foot"]))
     with pytest.raises(ValidationError):
         WalkTask(feet=[])
 

@@ -1,8 +1,9 @@
 """How far each evaluation episode went: the forward distances of walk runs, committed beside the returns.
 
 A walk return mixes staying up, moving and the control cost, so it cannot say whether a robot walked
-(a Go1 that stands still earns 900 of a walking one's 1,000). Every evaluation of an env that reports
-the base's `x_position` also records each episode's forward distance (bsn.training.evaluation), and
+(a Go1 that stands still earns 900 of a walking one's 1,000). Every `bsn train` evaluation of an env
+that reports the base's `x_position` also records each episode's forward distance (bsn.training.evaluation;
+the SB3 baselines and `bsn eval` keep returns only), and
 `bsn results export RUN_DIRS --env NAME` keeps them in git as OUT/NAME_forward.csv, one row per
 (algo, seed, step):
 

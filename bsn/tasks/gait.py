@@ -45,30 +45,33 @@ class TrotGenerator:
         mujoco.mj_kinematics(model, data)
         base_rot = data.xmat[built.base].reshape(3, 3).copy()
         base_pos = data.xpos[built.base].copy()
+        up = base_rot.T @ np.array([0.0, 0.0, 1.0])  # straight up, in the (possibly tilted) base's frame
+        soles = [int(geoms[np.argmin(data.geom_xpos[geoms, 2])]) for geoms in feet]  # what lifts off
+        places = np.array([base_rot.T @ (data.geom_xpos[s] - base_pos) for s in soles])
+        legs = [_leg_servos(built, data, s) for s in soles]
+        # A servo that moves more than one foot (a spine, a waist) is no foot's to lift with.
+        shared = {i for leg in legs for i in leg if sum(i in other for other in legs) > 1}
+        self.phases = _trot_phases(built, places - places.mean(axis=0), up)
+        standing = built.start_qpos[built.servo_qpos].copy()
         # angles[f, k]: the servos' offsets that hold foot f k / LIFT_STEPS of the lift above its standing place
         self.angles = np.zeros((len(feet), LIFT_STEPS + 1, model.nu))
-        self.phases = np.zeros(len(feet))
-        for f, geoms in enumerate(feet):
-            sole = int(geoms[np.argmin(data.geom_xpos[geoms, 2])])  # the foot's lowest geom: what lifts off
-            leg = _leg_servos(built, data, sole)
-            start = base_rot.T @ (data.geom_xpos[sole] - base_pos)
-            x, y, _ = start
-            # Trot: the pair front-left + rear-right (x y > 0) is half a cycle after the other diagonal;
-            # two feet: the left one is.
-            self.phases[f] = np.pi if (x * y > 0 if len(feet) == 4 else y > 0) else 0.0
-            standing = built.start_qpos[built.servo_qpos].copy()
+        for f, sole in enumerate(soles):
+            leg = [i for i in legs[f] if i not in shared]
+            name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(model.geom_bodyid[sole]))
+            if not leg:
+                raise RobotModelError(
+                    f"{built.source}: task.gait: every servo that moves foot {name!r} moves another foot too"
+                )
             q = standing
             for k in range(1, LIFT_STEPS + 1):  # each height from the last one's solution
-                goal = start + np.array([0.0, 0.0, self.lift * k / LIFT_STEPS])
-                q, miss = _reach(built, data, sole, leg, q, goal, base_rot, base_pos)
-                if miss > max(0.1 * self.lift, 1e-3):
-                    name = mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(model.geom_bodyid[sole]))
+                height = self.lift * k / LIFT_STEPS
+                q, miss = _reach(built, data, sole, leg, q, places[f] + height * up, base_rot, base_pos)
+                if miss > max(0.1 * height, 1e-3):
                     raise RobotModelError(
-                        f"{built.source}: task.gait: foot {name!r} cannot be lifted {goal[2] - start[2]:.3f} m "
-                        f"above its standing place within its joints' ranges (it misses by {miss:.3f} m); "
-                        "lower task.gait_lift"
+                        f"{built.source}: task.gait: foot {name!r} cannot be lifted {height:.3f} m above its "
+                        f"standing place within its joints' ranges (it misses by {miss:.3f} m); lower task.gait_lift"
                     )
-                self.angles[f, k] = q - standing  # only the leg's servos moved
+                self.angles[f, k] = q - standing  # only the leg's own servos moved
 
     def clock(self, t: float) -> np.ndarray:
         """What the policy sees of the cycle: sin and cos of 2 pi t / period."""
@@ -88,6 +91,25 @@ class TrotGenerator:
         above = (step - below)[:, None]
         feet = np.arange(len(step))
         return np.sum((1 - above) * self.angles[feet, below] + above * self.angles[feet, below + 1], axis=0)
+
+
+def _trot_phases(built: TaskModel, places: np.ndarray, up: np.ndarray) -> np.ndarray:
+    """Each foot's phase from where it stands around the feet's centre (base frame): four feet must be two
+    in front and two behind, two left and two right, and the diagonal pairs (front-right with rear-left)
+    alternate; two feet must be one left, one right, and alternate."""
+    forward = np.array([1.0, 0.0, 0.0]) - up * up[0]  # the base's x and y axes, levelled
+    left = np.array([0.0, 1.0, 0.0]) - up * up[1]
+    x, y = places @ forward, places @ left
+    if len(places) == 2:
+        if abs(y[0] - y[1]) <= abs(x[0] - x[1]):  # side by side, not one behind the other
+            raise RobotModelError(f"{built.source}: task.gait: trot needs one foot left and one right of the centre")
+        return np.where(y > 0, np.pi, 0.0)
+    if (x > 0).sum() != 2 or (y > 0).sum() != 2 or np.sign(x * y).sum() != 0:
+        raise RobotModelError(
+            f"{built.source}: task.gait: trot needs two feet in front and two behind, two left and two right, "
+            "one of each pair on each diagonal (name the feet with task.feet)"
+        )
+    return np.where(x * y > 0, np.pi, 0.0)  # front-left and rear-right: half a cycle after the other diagonal
 
 
 def _leg_servos(built: TaskModel, data: mujoco.MjData, sole: int) -> list[int]:
@@ -115,13 +137,13 @@ def _reach(built, data, sole, leg, q, goal, base_rot, base_pos, iterations: int 
     q = q.copy()
     jacp = np.zeros((3, model.nv))
     miss = np.inf
-    for _ in range(iterations):
+    for attempt in range(iterations + 1):
         data.qpos[:] = built.start_qpos
         data.qpos[built.servo_qpos] = q
         mujoco.mj_kinematics(model, data)
         error = goal - base_rot.T @ (data.geom_xpos[sole] - base_pos)
         miss = float(np.linalg.norm(error))
-        if miss < 1e-5:
+        if miss < 1e-5 or attempt == iterations:  # the miss is of the angles returned
             break
         mujoco.mj_comPos(model, data)
         mujoco.mj_jac(model, data, jacp, None, data.geom_xpos[sole], int(model.geom_bodyid[sole]))

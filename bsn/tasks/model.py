@@ -609,6 +609,12 @@ def walk_feet(built: TaskModel, patterns: list[str] | None) -> list[np.ndarray]:
                 f"{', '.join(names[b] for b in below)})"
             )
         chosen += [b for b in matched if b not in chosen]
+    for body in chosen:  # a foot inside another foot would share its geoms: which one touched could not be told
+        inside = [other for other in chosen if other != body and body in _subtree_ids(model, other)]
+        if inside:
+            raise RobotModelError(
+                f"{built.source}: task.feet: body {names[body]!r} is part of foot {names[inside[0]]!r}; name one of them"
+            )
     feet = []
     for body in sorted(chosen):
         geoms = geoms_of(_subtree_ids(model, body))

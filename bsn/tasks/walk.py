@@ -133,7 +133,7 @@ class WalkEnv(TaskEnv):
         return divergences(data) == before
 
     def step(self, action):
-        x_before = float(self.data.qpos[self._base])
+        x_before, y_before = float(self.data.qpos[self._base]), float(self.data.qpos[self._base + 1])
         stable = self.simulate(action)
         # Diverged: MuJoCo put the robot back in the file's pose (qpos0); no forward reward for that jump, and the end.
         x_velocity = (float(self.data.qpos[self._base]) - x_before) / self.dt if stable else 0.0
@@ -145,9 +145,11 @@ class WalkEnv(TaskEnv):
         air = self._air_time_reward() if self.params.air_time_weight > 0 and stable else 0.0
         reward = forward + survive + air - ctrl
         terminated = not stable or ((not healthy) and self.params.terminate_when_unhealthy)
+        # Diverged: the robot's last place is where it was before the step, not qpos0's.
+        x_now = float(self.data.qpos[self._base]) if stable else x_before
         info = {
-            "x_position": float(self.data.qpos[self._base]),
-            "y_position": float(self.data.qpos[self._base + 1]),
+            "x_position": x_now,
+            "y_position": float(self.data.qpos[self._base + 1]) if stable else y_before,
             "x_velocity": x_velocity,
             "reward_forward": forward,
             "reward_survive": survive,
