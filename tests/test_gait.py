@@ -23,10 +23,10 @@ def trotting(**params):
     return gym.make("bsn/Walk-v0", model=str(QUADRUPED), gait="trot", **params)
 
 
-@pytest.mark.parametrize("lift", [0.15, 0.3])
-def test_the_solved_angles_hold_each_sole_straight_above_its_standing_place(lift):
-    """Straight up in the world: along world z as the settled (slightly tilted) base sees it."""
-    built = build(QUADRUPED, WalkTask(gait="trot", gait_lift=lift))
+@pytest.mark.parametrize(("lift", "stride"), [(0.15, 0.0), (0.3, 0.0), (0.15, 0.2)])
+def test_the_solved_angles_put_each_sole_where_the_cycle_sends_it(lift, stride):
+    """Up along world z as the settled (slightly tilted) base sees it, ahead along its levelled x axis."""
+    built = build(QUADRUPED, WalkTask(gait="trot", gait_lift=lift, gait_stride=stride))
     gait, model = built.gait, built.model
     data = mujoco.MjData(model)
     standing = built.start_qpos[built.servo_qpos]
@@ -38,29 +38,42 @@ def test_the_solved_angles_hold_each_sole_straight_above_its_standing_place(lift
         return data.xmat[built.base].reshape(3, 3).T @ (data.geom_xpos[geom] - data.xpos[built.base])
 
     assert gait.lift == pytest.approx(lift * built.standing_height)
+    assert gait.stride == pytest.approx(stride * built.standing_height)
     data.qpos[:] = built.start_qpos
     mujoco.mj_kinematics(model, data)
-    up = data.xmat[built.base].reshape(3, 3).T @ np.array([0.0, 0.0, 1.0])  # world up, as the settled base sees it
+    up = data.xmat[built.base].reshape(3, 3).T @ np.array([0.0, 0.0, 1.0])
+    ahead = np.array([1.0, 0.0, 0.0]) - up * up[0]
+    ahead /= np.linalg.norm(ahead)
     assert up[2] > 0.99
+    cycle = gait.angles.shape[1]
     for f, geoms in enumerate(built.feet):
         sole = int(geoms[0])  # the fixture's feet are one sphere each
         start = sole_in_base(sole, np.zeros(model.nu))
-        for k in range(gait.angles.shape[1]):
-            height = gait.lift * k / (gait.angles.shape[1] - 1)
-            assert sole_in_base(sole, gait.angles[f, k]) - start == pytest.approx(height * up, abs=1e-4), (f, k)
-        assert np.count_nonzero(gait.angles[f, -1]) == 2  # only the foot's own leg (two joints) moves
-    # between the solved heights the offsets interpolate: at the top of FR's swing they are its top row,
-    # at 55% of the lift halfway between the rows of 50% and 60%
-    assert gait.offsets(gait.period / 4) == pytest.approx(gait.angles[0, -1] + gait.angles[3, -1])
-    t = np.arcsin(0.55) * gait.period / (2 * np.pi)
-    assert gait.heights(t)[0] == pytest.approx(0.55 * gait.lift)
-    halfway = (gait.angles[:, 5] + gait.angles[:, 6]) / 2
-    assert gait.offsets(t) == pytest.approx(halfway[0] + halfway[3])
+        for j in range(cycle):
+            psi = 2 * np.pi * j / cycle
+            forward = -0.5 * gait.stride * np.cos(psi)
+            height = gait.lift * max(0.0, np.sin(psi))
+            expected = forward * ahead + height * up
+            assert sole_in_base(sole, gait.angles[f, j]) - start == pytest.approx(expected, abs=1e-4), (f, j)
+        assert np.count_nonzero(gait.angles[f, cycle // 4]) == 2  # only the foot's own leg (two joints) moves
+    # between the solved points the offsets interpolate: at a quarter cycle FR and RL are at their rows,
+    # a twentieth of a point later a twentieth of the way to the next
+    t = gait.period / 4
+    assert gait.offsets(t) == pytest.approx(
+        gait.angles[0, cycle // 4]
+        + gait.angles[3, cycle // 4]
+        + gait.angles[1, 3 * cycle // 4]
+        + gait.angles[2, 3 * cycle // 4]
+    )
+    later = t + 0.05 * gait.period / cycle
+    rows = [(0, cycle // 4), (3, cycle // 4), (1, 3 * cycle // 4), (2, 3 * cycle // 4)]
+    mixed = sum(0.95 * gait.angles[f, j] + 0.05 * gait.angles[f, (j + 1) % cycle] for f, j in rows)
+    assert gait.offsets(later) == pytest.approx(mixed)
 
 
 def test_a_lift_beyond_the_legs_reach_is_refused():
     with pytest.raises(
-        RobotModelError, match=r"cannot be lifted 0\.\d+ m above its standing place.*lower task.gait_lift"
+        RobotModelError, match=r"cannot reach 0\.\d+ m above and .*m ahead of its standing place.*lower task.gait_lift"
     ):
         build(QUADRUPED, WalkTask(gait="trot", gait_lift=1.0))
 

@@ -178,6 +178,14 @@ class WalkTask(_TaskParams):
         le=1,
         description="trot: each foot's lift at the top of its swing, as a fraction of the standing height.",
     )
+    gait_stride: Number = Field(
+        0.0,
+        ge=0,
+        le=1,
+        description="trot: how far each foot travels front to back in a cycle, as a fraction of the standing "
+        "height: forward in the air, back on the floor, so that the generator walks by itself (PMTG's open-loop "
+        "gait). Default 0: the feet step in place and moving forward is the policy's to learn.",
+    )
 
     @model_validator(mode="after")
     def _check(self) -> WalkTask:

@@ -720,7 +720,7 @@ def build(path: str | Path, task: WalkTask | ReachTask | None, kind: str | None 
         if task.gait == "trot":
             from bsn.tasks.gait import TrotGenerator  # it reads a built model; imported here, not at the top
 
-            built.gait = TrotGenerator(built, task.gait_period, task.gait_lift)
+            built.gait = TrotGenerator(built, task.gait_period, task.gait_lift, task.gait_stride)
     if name == "walk" and task.healthy_z is None and built.standing_height < MIN_STANDING_HEIGHT:
         raise RobotModelError(
             f"{path}: the base's origin is {built.standing_height:.3f} m above the floor in the start pose "
