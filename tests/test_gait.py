@@ -181,3 +181,39 @@ def test_a_gait_needs_servos_and_two_or_four_feet_and_sane_values():
     for bad in ({"gait": "gallop"}, {"gait_period": 0}, {"gait_lift": 1.5}):
         with pytest.raises(ValidationError):
             WalkTask(**bad)
+
+
+def test_the_standing_search_goes_on_to_a_pose_the_gait_can_run_from(monkeypatch, tmp_path):
+    """Spot stands on nearly straight legs in its clipped zero pose, where a stride cannot reach ahead: the
+    search then takes the next candidate (a crouch) instead of refusing the robot. Shown on the fixture
+    (its knees' ranges made lopsided, so that the candidates differ) with a generator that refuses the
+    first pose it is built from, then with one that refuses every pose."""
+    import bsn.tasks.gait as gait_module
+
+    text = QUADRUPED.read_text()
+    assert text.count('lower="-1.0" upper="1.0"') >= 4
+    lopsided = tmp_path / "quadruped.urdf"
+    lopsided.write_text(text.replace('lower="-1.0" upper="1.0"', 'lower="-1.8" upper="0.2"'))
+    real = gait_module.TrotGenerator
+    poses = []
+
+    def refuse_the_first(built, *args):
+        poses.append(built.default_pose.copy())
+        if len(poses) == 1:
+            raise RobotModelError(f"{built.source}: task.gait: foot 'FR_foot' cannot reach its stride")
+        return real(built, *args)
+
+    monkeypatch.setattr(gait_module, "TrotGenerator", refuse_the_first)
+    built = build(lopsided, WalkTask(gait="trot", gait_stride=0.2))
+    assert len(poses) == 2 and not np.allclose(poses[0], poses[1])
+    assert built.default_pose == pytest.approx(poses[1]) and "moved 25% of the way" in built.standing_source
+    assert isinstance(built.gait, real)
+
+    def refuse_all(built, *args):
+        raise RobotModelError(f"{built.source}: task.gait: foot 'FR_foot' cannot reach its stride")
+
+    monkeypatch.setattr(gait_module, "TrotGenerator", refuse_all)
+    with pytest.raises(
+        RobotModelError, match=r"no standing pose .* stands, but foot 'FR_foot' cannot reach its stride"
+    ):
+        build(lopsided, WalkTask(gait="trot", gait_stride=0.2))

@@ -447,14 +447,16 @@ SERVO_DAMPING_S = 0.02  # default kv / kp in seconds (Go1 in MuJoCo Playground: 
 STANDING_CANDIDATES = (0.0, 0.25, 0.5)  # fractions of the way from the clipped zero pose to the ranges' middles
 
 
-def _stand(built: TaskModel, task: WalkTask, path: Path, keyframe: bool) -> None:
+def _stand(built: TaskModel, task: WalkTask, path: Path, keyframe: bool, accept=None) -> None:
     """Set the PD servos' gains and control ranges and find the standing pose. Tried in turn: the given
     pose (task default_pose, else keyframe 0), or for a model with neither the zero pose clipped into
     the joints' ranges and then poses STANDING_CANDIDATES of the way from it to the middle of each
     joint's range (legs folded towards a crouch); each dropped onto the floor and held by the servos
     at zero action for SETTLE_SECONDS, where it comes to rest is the candidate start pose, which is held
     again from rest for CHECK_SECONDS. The first that stays up through both (base height and
-    uprightness) is the start pose. Raises RobotModelError when none does."""
+    uprightness) is the start pose; `accept(built)`, where given, may still refuse it with a reason (the
+    gait's feet cannot reach their cycle from it) and the search goes on. Raises RobotModelError when none
+    does."""
     model = built.model
     joints = model.actuator_trnid[:, 0]
     qadr, dadr = model.jnt_qposadr[joints], model.jnt_dofadr[joints]
@@ -486,6 +488,7 @@ def _stand(built: TaskModel, task: WalkTask, path: Path, keyframe: bool) -> None
         poses.append(pose)
         outcome = _settle(built, task, pose)
         if isinstance(outcome, np.ndarray):
+            before = (built.start_qpos, built.standing_height)
             built.start_qpos = outcome
             built.standing_height = float(outcome[model.jnt_qposadr[_free_joint(built)] + 2] - built.floor_z)
             built.servo_qpos, built.servo_dof, built.default_pose = qadr, dadr, pose
@@ -494,7 +497,14 @@ def _stand(built: TaskModel, task: WalkTask, path: Path, keyframe: bool) -> None
                 if fraction == 0
                 else f"{source}, moved {fraction:.0%} of the way to the middle of each joint's range"
             )
-            return
+            refused = accept(built) if accept is not None else None
+            if refused is None:
+                return
+            built.start_qpos, built.standing_height = before
+            built.servo_qpos = built.servo_dof = built.default_pose = None
+            built.standing_source = ""
+            pose_text = "[" + ", ".join(f"{a:.2f}" for a in pose) + "]"
+            outcome = f"pose {pose_text} stands, but {refused}"
         tried.append(outcome)
     raise RobotModelError(
         f"{path}: no standing pose for walk from {source}: held by PD servos at zero action for "
@@ -503,6 +513,23 @@ def _stand(built: TaskModel, task: WalkTask, path: Path, keyframe: bool) -> None
         + ". Give task.default_pose {JOINT: angle} (a pose it stands in), a higher task.stiffness, or "
         "task.actuation: torque"
     )
+
+
+def _gait_fits(task: WalkTask):
+    """walk's gait as a standing pose's last check: sets built.gait and returns None, or the reason the gait
+    cannot run from that pose (refuse=True: raises it, for a robot without servos)."""
+    from bsn.tasks.gait import TrotGenerator  # it reads a built model; imported here, not at the top
+
+    def check(built: TaskModel, refuse: bool = False) -> str | None:
+        try:
+            built.gait = TrotGenerator(built, task.gait_period, task.gait_lift, task.gait_stride)
+        except RobotModelError as exc:
+            if refuse:
+                raise
+            return str(exc).removeprefix(f"{built.source}: task.gait: ")
+        return None
+
+    return check
 
 
 def _free_joint(built: TaskModel) -> int:
@@ -713,14 +740,12 @@ def build(path: str | Path, task: WalkTask | ReachTask | None, kind: str | None 
         what = "MuJoCo cannot import this URDF" if kind == "urdf" else "cannot load MJCF"
         raise RobotModelError(f"{path}: {what}: {_one_line(exc)}") from None
     built = _finish(model, path, name, start, base, effector, added_floor)
-    if servos:
-        _stand(built, task, path, keyframe=bool(start))
     if name == "walk":
         built.feet = walk_feet(built, task.feet)
-        if task.gait == "trot":
-            from bsn.tasks.gait import TrotGenerator  # it reads a built model; imported here, not at the top
-
-            built.gait = TrotGenerator(built, task.gait_period, task.gait_lift, task.gait_stride)
+    if servos:
+        _stand(built, task, path, keyframe=bool(start), accept=_gait_fits(task) if task.gait != "none" else None)
+    elif name == "walk" and task.gait != "none":
+        _gait_fits(task)(built, refuse=True)
     if name == "walk" and task.healthy_z is None and built.standing_height < MIN_STANDING_HEIGHT:
         raise RobotModelError(
             f"{path}: the base's origin is {built.standing_height:.3f} m above the floor in the start pose "
