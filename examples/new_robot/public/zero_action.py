@@ -1,0 +1,52 @@
+"""What a walk spec's robot does with no policy: zero action (every servo at its set point; with
+`gait: trot`, the generator alone) for deterministic episodes, as the evaluations run them.
+
+    .venv/bin/python examples/new_robot/public/zero_action.py SPEC [--episodes 3] [--seed 0]
+
+Prints each episode's return, steps and forward distance: the reference a trained policy's
+evaluations (evaluations.csv's `forward` column) are measured against. The episodes are the ones a
+run of seed SEED evaluates on (the same reset seeds).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+from bsn import load_spec
+from bsn.training.envs import make_training_env
+from bsn.training.evaluation import EVAL_SEED_OFFSET, evaluate_episodes
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("spec", type=Path)
+    parser.add_argument("--episodes", type=int, default=3)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    spec = load_spec(args.spec)
+    env = make_training_env(spec)
+    middle = ((env.action_space.low + env.action_space.high) / 2).astype(env.action_space.dtype)
+    steps = []
+
+    def zero(obs):
+        steps[-1] += 1
+        return middle
+
+    returns, forward = [], []
+    for k in range(args.episodes):  # one at a time, to count each episode's steps
+        steps.append(0)
+        done = evaluate_episodes(zero, env, 1, args.seed + EVAL_SEED_OFFSET + k)  # a run of --seed's episodes
+        returns += done.returns
+        forward += done.forward or [float("nan")]
+        print(f"episode {k}: return {returns[-1]:.1f}, {steps[-1]} steps, forward {forward[-1]:.2f} m")
+    print(
+        f"{spec.name}, zero action: return {np.mean(returns):.1f}, steps {np.mean(steps):.0f}, forward "
+        f"{np.mean(forward):.2f} m (min {np.min(forward):.2f}, max {np.max(forward):.2f}) over {args.episodes} episodes"
+    )
+
+
+if __name__ == "__main__":
+    main()
