@@ -5,9 +5,9 @@
 # walk: actuation position (the model has no actuators): a PD servo per joint, kp 95.4, kv 1.91, targets = standing pose +- 0.25 rad
 # standing pose from the zero pose clipped into range, moved 25% of the way to the middle of each joint's range, base 0.373 m above the floor; forward reward 2.68 per m/s by default (1 per standing height)
 # (to set it: task: {name: walk, default_pose: {FR_hip_joint: 0, FR_thigh_joint: 0.477, FR_calf_joint: -1.13, FL_hip_joint: 0, FL_thigh_joint: 0.477, FL_calf_joint: -1.13, RR_hip_joint: 0, RR_thigh_joint: 0.477, RR_calf_joint: -1.13, RL_hip_joint: 0, RL_thigh_joint: 0.477, RL_calf_joint: -1.13}})
-# The same spec with walk's trot generator (task.gait: trot), as go1_1p_trot: the probe matrix of issue 27.
-name: go1_9p_trot
-robot: {mjcf: go1.xml, task: {name: walk, gait: trot}}
+# The same spec with walk's trot generator and a stride (task.gait: trot, gait_stride: 0.3), as go1_1p_trot_stride.
+name: go1_9p_trot_stride
+robot: {mjcf: go1.xml, task: {name: walk, gait: trot, gait_stride: 0.3}}
 train: {algorithm: crossq}
 tactics:
   # hub: FR_hip_joint (body FR_hip), FL_hip_joint (body FL_hip), RR_hip_joint (body RR_hip), RL_hip_joint (body RL_hip)

@@ -5,9 +5,9 @@
 # walk: actuation position (the model has no actuators): a PD servo per joint, kp 674, kv 13.5, targets = standing pose +- 0.25 rad
 # standing pose from the zero pose clipped into range, base 0.675 m above the floor; forward reward 1.48 per m/s by default (1 per standing height)
 # (to set it: task: {name: walk, default_pose: {fl_hx: 0, fl_hy: 0, fl_kn: -0.254, fr_hx: 0, fr_hy: 0, fr_kn: -0.256, hl_hx: 0, hl_hy: 0, hl_kn: -0.247, hr_hx: 0, hr_hy: 0, hr_kn: -0.248}})
-# The same spec with walk's trot generator (task.gait: trot), as go1_1p_trot: the probe matrix of issue 27.
-name: spot_9p_trot
-robot: {mjcf: spot.xml, task: {name: walk, gait: trot}}
+# The same spec with walk's trot generator and a stride (task.gait: trot, gait_stride: 0.3), as go1_1p_trot_stride.
+name: spot_9p_trot_stride
+robot: {mjcf: spot.xml, task: {name: walk, gait: trot, gait_stride: 0.3}}
 train: {algorithm: crossq}
 tactics:
   # hub: fl_hx (body fl_hip), fr_hx (body fr_hip), hl_hx (body hl_hip), hr_hx (body hr_hip)
