@@ -20,6 +20,21 @@ tactics:
   - {name: ankle, actuators: [foot_joint], parents: [knee]}
 """
 
+# TINY_HOPPER with a toy trainer: a few hundred steps train in seconds, evaluating every 100.
+TINY_HOPPER_TRAINING = (
+    TINY_HOPPER
+    + """train:
+  random_steps: 100
+  learning_starts: 100
+  batch_size: 32
+  critic_hidden: [32, 32]
+  eval_every: 100
+  eval_episodes: 2
+  log_every: 50
+  checkpoint_every: 150
+"""
+)
+
 
 @pytest.fixture
 def write_spec(tmp_path):

@@ -14,21 +14,10 @@ from bsn.study import forward
 from bsn.training.evaluation import evaluate, evaluate_episodes
 from bsn.training.trainer import resume, train
 from bsn_cli.main import app
-from conftest import ROOT, TINY_HOPPER
+from conftest import ROOT, TINY_HOPPER_TRAINING
 
 QUADRUPED = ROOT / "examples" / "new_robot" / "quadruped.urdf"
-TINY = (
-    TINY_HOPPER
-    + """train:
-  random_steps: 100
-  learning_starts: 100
-  batch_size: 32
-  critic_hidden: [32, 32]
-  eval_every: 100
-  eval_episodes: 2
-  checkpoint_every: 150
-"""
-)
+TINY = TINY_HOPPER_TRAINING
 
 
 class Shifted(gym.Wrapper):

@@ -8,21 +8,9 @@ import torch
 from bsn.storage import checkpoint
 from bsn.storage.run_dir import RunDir, read_csv
 from bsn.training.trainer import Trainer, TrainingError, resume, train
-from conftest import TINY_HOPPER, broken_toolchain
+from conftest import TINY_HOPPER_TRAINING, broken_toolchain
 
-TINY = (
-    TINY_HOPPER
-    + """train:
-  random_steps: 100
-  learning_starts: 100
-  batch_size: 32
-  critic_hidden: [32, 32]
-  eval_every: 100
-  eval_episodes: 2
-  log_every: 50
-  checkpoint_every: 150
-"""
-)
+TINY = TINY_HOPPER_TRAINING
 
 
 def rows_without_time(path):

@@ -17,7 +17,6 @@ draws each algorithm's mean over its seeds from that file alone.
 
 from __future__ import annotations
 
-import csv
 import math
 import re
 from collections.abc import Iterable
@@ -28,7 +27,7 @@ import numpy as np
 
 from bsn.errors import BsnError
 from bsn.storage.run_dir import RunDir, read_csv
-from bsn.study.evaluations import read_table
+from bsn.study.evaluations import read_table, write_replacing_runs
 from bsn.study.results import ResultsDB
 
 FIELDS = ("algo", "seed", "step", "tactic", "entropy", "alpha")
@@ -236,17 +235,11 @@ def export(source: ResultsDB | Iterable[TacticRow], folder: str | Path, env: str
     has replaces that run's rows as a whole and the others are kept. Returns (path, rows in the file)."""
     path = csv_path(folder, env)
     new = from_db(source, env, include_unfinished) if isinstance(source, ResultsDB) else list(source)
-    replaced = {(r.algo, r.seed) for r in new}
-    kept = [r for r in (read(path) if path.exists() else []) if (r.algo, r.seed) not in replaced]
-    merged = sorted(kept + new, key=lambda r: r.key)
-    if not merged:
-        return path, 0
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as f:
-        writer = csv.writer(f, lineterminator="\n")  # \n: the file lives in git
-        writer.writerow(FIELDS)
-        writer.writerows((r.algo, r.seed, r.step, r.tactic, f"{r.entropy:.5g}", f"{r.alpha:.5g}") for r in merged)
-    return path, len(merged)
+    old = read(path) if path.exists() else []
+    rows = write_replacing_runs(
+        path, FIELDS, old, new, lambda r: (r.algo, r.seed, r.step, r.tactic, f"{r.entropy:.5g}", f"{r.alpha:.5g}")
+    )
+    return path, rows
 
 
 def by_algorithm(rows: Iterable[TacticRow]) -> list[TacticCurves]:

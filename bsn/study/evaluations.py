@@ -160,6 +160,22 @@ def from_run_dirs(run_dirs: Iterable[str | Path]) -> list[Evaluation]:
     return [rows[k] for k in sorted(rows)]
 
 
+def write_replacing_runs(path: Path, fields: tuple[str, ...], old: list, new: list, cells) -> int:
+    """Write a per-run CSV in which each (algo, seed) of `new` replaces that run's rows of `old` as a whole
+    and the other runs' rows are kept, sorted by key, each row as `cells(row)`; no file when there are
+    no rows. Returns the rows written."""
+    replaced = {(r.algo, r.seed) for r in new}
+    merged = sorted([r for r in old if (r.algo, r.seed) not in replaced] + list(new), key=lambda r: r.key)
+    if not merged:
+        return 0
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with open(path, "w", newline="") as f:
+        writer = csv.writer(f, lineterminator="\n")  # \n: the file lives in git
+        writer.writerow(fields)
+        writer.writerows(cells(r) for r in merged)
+    return len(merged)
+
+
 def read_table(path: Path, fields: tuple[str, ...], kind: str, make) -> list:
     """The rows of one of this module's CSVs, each through `make(row dict)`, sorted by key; a file
     without the columns, or with a value that is not a number, is an EvaluationsError naming it."""

@@ -15,7 +15,6 @@ the SB3 baselines and `bsn eval` keep returns only), and
 
 from __future__ import annotations
 
-import csv
 from collections.abc import Iterable
 from pathlib import Path
 from typing import NamedTuple
@@ -23,7 +22,7 @@ from typing import NamedTuple
 import numpy as np
 
 from bsn.storage.run_dir import RunDir, read_json
-from bsn.study.evaluations import read_table
+from bsn.study.evaluations import read_table, write_replacing_runs
 
 FIELDS = ("algo", "seed", "step", "mean_forward", "forward", "commit")
 SUFFIX = "_forward.csv"
@@ -84,18 +83,12 @@ def export(rows: Iterable[ForwardRow], folder: str | Path, env: str) -> tuple[Pa
     """Write (or update) FOLDER/ENV_forward.csv: each (algo, seed) in `rows` replaces that run's rows as a
     whole, the file's other runs are kept. Returns (path, rows in the file); no file when there are none."""
     path = csv_path(folder, env)
-    new = list(rows)
-    replaced = {(r.algo, r.seed) for r in new}
-    kept = [r for r in (read(path) if path.exists() else []) if (r.algo, r.seed) not in replaced]
-    merged = sorted(kept + new, key=lambda r: r.key)
-    if not merged:
-        return path, 0
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as f:
-        writer = csv.writer(f, lineterminator="\n")  # \n: the file lives in git
-        writer.writerow(FIELDS)
-        for r in merged:
-            writer.writerow(
-                [r.algo, r.seed, r.step, f"{r.mean:.3f}", " ".join(f"{x:.3f}" for x in r.forward), r.commit]
-            )
-    return path, len(merged)
+    old = read(path) if path.exists() else []
+    written = write_replacing_runs(
+        path,
+        FIELDS,
+        old,
+        list(rows),
+        lambda r: (r.algo, r.seed, r.step, f"{r.mean:.3f}", " ".join(f"{x:.3f}" for x in r.forward), r.commit),
+    )
+    return path, written
