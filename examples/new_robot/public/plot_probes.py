@@ -41,13 +41,11 @@ def main() -> None:
         moved = [r for r in distances if r.algo == label and r.seed == 0]
         if moved:
             right.plot([r.step for r in moved], [r.mean for r in moved], color=line.get_color(), label=label)
-    for reference in args.reference:
+    for reference, style in zip(args.reference, ["--", ":", "-."] * 3, strict=False):
         name, values = reference.split("=")
         ret, metres = (float(v) for v in values.split(":"))
-        left.axhline(ret, linestyle="--", color="grey")
-        left.annotate(name, (0, ret), fontsize=8, color="grey", va="bottom")
-        right.axhline(metres, linestyle="--", color="grey")
-        right.annotate(name, (0, metres), fontsize=8, color="grey", va="bottom")
+        left.axhline(ret, linestyle=style, color="grey", label=name)
+        right.axhline(metres, linestyle=style, color="grey", label=name)
     left.set(xlabel="environment steps", ylabel="evaluation return (10 episodes)", title=f"{args.env}: return")
     right.set(xlabel="environment steps", ylabel="forward distance per episode (m)", title="distance (measured runs)")
     left.legend(fontsize=8)
