@@ -1,11 +1,12 @@
 """What a walk spec's robot does with no policy: zero action (every servo at its set point; with
 `gait: trot`, the generator alone) for deterministic episodes, as the evaluations run them.
 
-    .venv/bin/python examples/new_robot/public/zero_action.py SPEC [--episodes 3] [--seed 0]
+    .venv/bin/python examples/new_robot/public/zero_action.py SPEC [--episodes 3] [--seed 0] [--uniform]
 
 Prints each episode's return, steps and forward distance: the reference a trained policy's
 evaluations (evaluations.csv's `forward` column) are measured against. The episodes are the ones a
-run of seed SEED evaluates on (the same reset seeds).
+run of seed SEED evaluates on (the same reset seeds). With --uniform, actions drawn uniformly from the
+action space instead, as train.random_steps' warm-up draws them: what the warm-up's data looks like.
 """
 
 from __future__ import annotations
@@ -25,15 +26,17 @@ def main() -> None:
     parser.add_argument("spec", type=Path)
     parser.add_argument("--episodes", type=int, default=3)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--uniform", action="store_true", help="uniform-random actions (the warm-up's)")
     args = parser.parse_args()
     spec = load_spec(args.spec)
     env = make_training_env(spec)
     middle = ((env.action_space.low + env.action_space.high) / 2).astype(env.action_space.dtype)
+    env.action_space.seed(args.seed)
     steps = []
 
     def zero(obs):
         steps[-1] += 1
-        return middle
+        return env.action_space.sample() if args.uniform else middle
 
     returns, forward = [], []
     for k in range(args.episodes):  # one at a time, to count each episode's steps
@@ -43,7 +46,7 @@ def main() -> None:
         forward += done.forward or [float("nan")]
         print(f"episode {k}: return {returns[-1]:.1f}, {steps[-1]} steps, forward {forward[-1]:.2f} m")
     print(
-        f"{spec.name}, zero action: return {np.mean(returns):.1f}, steps {np.mean(steps):.0f}, forward "
+        f"{spec.name}, {'uniform-random' if args.uniform else 'zero'} action: return {np.mean(returns):.1f}, steps {np.mean(steps):.0f}, forward "
         f"{np.mean(forward):.2f} m (min {np.min(forward):.2f}, max {np.max(forward):.2f}) over {args.episodes} episodes"
     )
 
