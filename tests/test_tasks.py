@@ -39,6 +39,12 @@ TINY_TRAIN = (
 )
 
 
+def suggested_tiny(robot: Path, task: str, tmp_path: Path) -> str:
+    """`bsn suggest --task`'s spec for robot, trained with TINY_TRAIN's settings instead of its own train line."""
+    text = suggest(urdf=robot, task=task, relative_to=tmp_path)
+    return re.sub(r"^train: .*\n", "", text, flags=re.MULTILINE) + TINY_TRAIN
+
+
 def quadruped(**params):
     """The fixture quadruped with torque motors (Ant-v5's layout): what most walk tests check."""
     return gym.make("bsn/Walk-v0", model=str(QUADRUPED), actuation="torque", **params)
@@ -702,11 +708,15 @@ def test_unknown_end_effector_lists_the_bodies():
 
 def test_suggest_task_writes_a_spec_whose_actuators_are_the_env_actions(tmp_path):
     text = suggest(urdf=QUADRUPED, task="walk", relative_to=tmp_path)
-    assert f"robot: {{urdf: {os.path.relpath(QUADRUPED, tmp_path)}, task: walk}}" in text
+    residual = "task: {name: walk, gait: trot, gait_stride: 0.3, action_scale: 0.1}}"
+    assert f"robot: {{urdf: {os.path.relpath(QUADRUPED, tmp_path)}, {residual}\ntrain: {{random_steps: 0}}\n" in text
     # What walk chose, as comments: the actuation and where the standing pose came from, and how to set it.
     assert re.search(
-        r"# walk: actuation position \(the model has no actuators\): a PD servo per joint, kp 5\d\.\d", text
+        r"# walk: actuation position \(the model has no actuators\): a PD servo per joint, kp 5\d\.\d, kv "
+        r"1\.\d+, targets = standing pose \+- 0.1 rad",
+        text,
     )
+    assert re.search(r"# gait: trot, the policy as a residual on it: the generator alone .* walks [4-7]\.\d m", text)
     assert "# standing pose from the zero pose clipped into range, base 0.39" in text
     assert "default_pose: {FR_thigh_joint: 0, FR_calf_joint: 0," in text
     (tmp_path / "q.yaml").write_text(text)
@@ -753,7 +763,7 @@ def test_train_a_few_hundred_steps(tmp_path, robot, task):
     from bsn.training.trainer import train
 
     spec = tmp_path / f"{task}.yaml"
-    spec.write_text(suggest(urdf=robot, task=task, relative_to=tmp_path) + TINY_TRAIN)
+    spec.write_text(suggested_tiny(robot, task, tmp_path))
     result = train(spec, steps=300, run_dir=tmp_path / "run", threads=1, progress=False, log=lambda *_: None)
     assert result.step == 300 and [e["step"] for e in result.evaluations] == [150, 300]
     assert all(np.isfinite(e["mean"]) for e in result.evaluations)
@@ -766,7 +776,7 @@ def test_a_run_records_what_walk_derived_and_refuses_to_resume_where_the_code_no
     from bsn.training.trainer import TrainingError, resume, train
 
     spec = tmp_path / "walk.yaml"
-    spec.write_text(suggest(urdf=QUADRUPED, task="walk", relative_to=tmp_path) + TINY_TRAIN)
+    spec.write_text(suggested_tiny(QUADRUPED, "walk", tmp_path))
     quiet = {"progress": False, "log": lambda *_: None}
     asked = []
     stopped = train(
@@ -816,7 +826,7 @@ def test_render_video_and_still(tmp_path):
     from bsn.training.trainer import train
 
     spec = tmp_path / "quadruped.yaml"
-    spec.write_text(suggest(urdf=QUADRUPED, task="walk", relative_to=tmp_path) + TINY_TRAIN)
+    spec.write_text(suggested_tiny(QUADRUPED, "walk", tmp_path))
     train(spec, steps=150, run_dir=tmp_path / "run", threads=1, progress=False, log=lambda *_: None)
     script = (
         "import gymnasium as gym, bsn.tasks\n"

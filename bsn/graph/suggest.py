@@ -284,9 +284,10 @@ def render_spec(
     options: str,
     schema: str | None = None,
     notes: list[str] | None = None,
+    train_yaml: str | None = None,
 ) -> str:
     """YAML text of a spec, with comments naming actuators, bodies and each edge's reason; `notes` are
-    further header comments (what a task chose)."""
+    further header comments (what a task chose), `train_yaml` a train mapping to write."""
     lines = [f"# yaml-language-server: $schema={schema}"] if schema else []
     lines += [
         f"# Suggested by `bsn suggest` ({options}) from {robot.source}:",
@@ -294,6 +295,7 @@ def render_spec(
         *(f"# {note}" for note in notes or []),
         f"name: {name}",
         f"robot: {robot_yaml}",
+        *([f"train: {train_yaml}"] if train_yaml else []),
         "tactics:",
     ]
     for g in groups:
@@ -338,12 +340,18 @@ def suggest(
         if task not in TASK_NAMES:
             raise SuggestError(f"unknown task {task!r}; use one of {', '.join(TASK_NAMES)}")
         from bsn.tasks.model import actuation_notes, build, robot_of
+        from bsn.tasks.suggested import suggested_walk
 
-        built = build(mjcf or urdf, task_params(task), "mjcf" if mjcf else "urdf")
+        kind = "mjcf" if mjcf else "urdf"
+        if task == "walk":
+            choice = suggested_walk(mjcf or urdf, kind)
+            built, task_fields, train_fields = choice.built, choice.task, choice.train
+            notes = actuation_notes(built) + choice.notes
+        else:
+            built, task_fields, train_fields, notes = build(mjcf or urdf, task_params(task), kind), {}, {}, []
         robot = robot_of(built)
-        notes = actuation_notes(built) if task == "walk" else []
     else:
-        notes = []
+        notes, task_fields, train_fields = [], {}, {}
         robot = load_robot(env=env, mjcf=mjcf, urdf=urdf)
     groups = suggest_groups(robot, per=per, roots=roots, nodes=nodes, structure=structure)
     if env is not None:
@@ -354,7 +362,8 @@ def suggest(
             path = Path(os.path.relpath(path, relative_to))
         robot_yaml, default_name = f"{{{'mjcf' if mjcf else 'urdf'}: {path}}}", Path(mjcf or urdf).stem
         if task is not None:
-            robot_yaml = f"{{{'mjcf' if mjcf else 'urdf'}: {path}, task: {task}}}"
+            task_yaml = _flow_mapping({"name": task, **task_fields}) if task_fields else task
+            robot_yaml = f"{{{'mjcf' if mjcf else 'urdf'}: {path}, task: {task_yaml}}}"
         if wrap_env is not None:
             if mjcf is None:
                 raise SuggestError("--env wraps an MJCF robot in a Gymnasium env; a URDF cannot be")
@@ -365,4 +374,12 @@ def suggest(
     schema = SCHEMA_FILE if SCHEMA_FILE.is_file() else None
     if schema is not None and relative_to is not None:
         schema = Path(os.path.relpath(schema, relative_to))
-    return render_spec(robot, groups, spec_name, robot_yaml, options, str(schema) if schema else None, notes)
+    train_yaml = _flow_mapping(train_fields) if train_fields else None
+    return render_spec(
+        robot, groups, spec_name, robot_yaml, options, str(schema) if schema else None, notes, train_yaml
+    )
+
+
+def _flow_mapping(fields: dict) -> str:
+    """{key: value, ...} as YAML flow text (the values are names and numbers)."""
+    return "{" + ", ".join(f"{k}: {v}" for k, v in fields.items()) + "}"
