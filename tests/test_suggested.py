@@ -22,8 +22,9 @@ def test_a_quadruped_whose_generator_walks_gets_the_residual_trot_and_no_random_
     assert choice.task == {"gait": "trot", "gait_stride": 0.3, "action_scale": 0.1}
     assert choice.train == {"random_steps": 0}
     assert choice.built.gait is not None
-    walked = float(choice.notes[0].split(" walks ")[1].split(" m")[0])
-    assert walked > 2  # the fixture's generator alone walks about 5 m in 20 s
+    walked = float(choice.notes[0].split(" walks at least ")[1].split(" m")[0])
+    assert walked > 2  # the fixture's generator alone walks 3.6 m or more in 20 s on each of 3 resets
+    assert suggested.suggested_walk(QUADRUPED).notes == choice.notes  # the trial's resets are seeded
     # The written spec loads with exactly that task and warm-up.
     path = tmp_path / "q.yaml"
     path.write_text(suggest(urdf=QUADRUPED, task="walk", relative_to=tmp_path))
@@ -60,10 +61,40 @@ def test_a_model_with_its_own_motors_keeps_them_and_gets_no_gait(tmp_path):
     assert "task: walk}\ntactics:" in text and "train:" not in text
 
 
-def test_the_trial_counts_the_steps_until_the_robot_falls():
+def test_the_trial_times_the_robot_up_and_measures_its_travel_from_where_it_started():
     env = gymnasium.make("bsn/Walk-v0", model=str(QUADRUPED), gait="trot", gait_stride=0.3).unwrapped
-    steps, forward = suggested._trial(env)
-    assert steps == round(suggested.TRIAL_SECONDS / env.dt) and forward > 0
+    env.built.start_qpos[env._base] += 5.0  # starts 5 m along x: the travel, not the place, is measured
+    seconds, forward, stood = suggested._trial(env, seed=1)
+    assert stood and seconds == pytest.approx(suggested.TRIAL_SECONDS)
+    assert 2 < forward < 7 and forward == pytest.approx(_travel(env, seed=1))  # the place would be 8-10 m
     falling = gymnasium.make("bsn/Walk-v0", model=str(QUADRUPED), gait="trot", gait_period=4.0, gait_lift=0.3)
-    steps, _ = suggested._trial(falling.unwrapped)
-    assert 0 < steps < round(suggested.TRIAL_SECONDS / env.dt)
+    seconds, _, stood = suggested._trial(falling.unwrapped, seed=0)
+    assert not stood and 0 < seconds < suggested.TRIAL_SECONDS
+
+
+def _travel(env, seed: int) -> float:
+    """The base's +x travel over TRIAL_SECONDS at zero action from the reset of `seed`, stepped here."""
+    _, info = env.reset(seed=seed)
+    start = env.data.qpos[env._base]
+    assert start == pytest.approx(info["x_position"])
+    for _ in range(round(suggested.TRIAL_SECONDS / env.dt)):
+        env.step(env._centre)
+    return env.data.qpos[env._base] - start
+
+
+def test_a_control_step_that_does_not_divide_the_trial_still_counts_a_robot_that_stood(monkeypatch):
+    """At a 0.003 s timestep walk's step is 0.051 s: 392.2 steps make 20 s, so the trial runs 393."""
+    monkeypatch.setattr(suggested, "RESIDUAL_TROT", {**suggested.RESIDUAL_TROT, "timestep": 0.003})
+    env = gymnasium.make("bsn/Walk-v0", model=str(QUADRUPED), **suggested.RESIDUAL_TROT).unwrapped
+    assert env.dt == pytest.approx(0.051)
+    seconds, _, stood = suggested._trial(env, seed=0)
+    assert stood and seconds >= suggested.TRIAL_SECONDS
+    assert suggested.suggested_walk(QUADRUPED).task["gait"] == "trot"
+
+
+def test_a_generator_that_does_not_carry_the_robot_forward_is_not_chosen(monkeypatch):
+    """Walk pays +x; a generator that stands or walks backwards (a base turned round) gets plain walk."""
+    monkeypatch.setattr(suggested, "_trial", lambda env, seed: (20.0, 0.4 if seed else -1.25, True))
+    choice = suggested.suggested_walk(QUADRUPED)
+    assert choice.task == {} and choice.train == {}
+    assert choice.notes == ["gait: none (the trot generator alone moves the robot -1.2 m in 20 s)"]

@@ -713,12 +713,16 @@ def test_suggest_task_writes_a_spec_whose_actuators_are_the_env_actions(tmp_path
     # What walk chose, as comments: the actuation and where the standing pose came from, and how to set it.
     assert re.search(
         r"# walk: actuation position \(the model has no actuators\): a PD servo per joint, kp 5\d\.\d, kv "
-        r"1\.\d+, targets = standing pose \+- 0.1 rad",
+        r"1\.\d+, targets = standing pose \+ gait \+- 0.1 rad",
         text,
     )
-    assert re.search(r"# gait: trot, the policy as a residual on it: the generator alone .* walks [4-7]\.\d m", text)
+    assert re.search(
+        r"# gait: trot, the policy as a residual on it: the generator alone .* walks at least [2-7]\.\d m", text
+    )
     assert "# standing pose from the zero pose clipped into range, base 0.39" in text
-    assert "default_pose: {FR_thigh_joint: 0, FR_calf_joint: 0," in text
+    assert (
+        "task: {name: walk, gait: trot, gait_stride: 0.3, action_scale: 0.1, default_pose: {FR_thigh_joint: 0," in text
+    )
     (tmp_path / "q.yaml").write_text(text)
     graph = bsn.resolve(bsn.load_spec(tmp_path / "q.yaml"))
     env = envs.make_training_env(bsn.load_spec(tmp_path / "q.yaml"))
@@ -860,7 +864,7 @@ def test_the_still_of_bsn_draw_render_shows_the_settled_standing_pose(tmp_path):
     (tmp_path / "walk.yaml").write_text(suggest(urdf=QUADRUPED, task="walk", relative_to=tmp_path))
     spec = bsn.load_spec(tmp_path / "walk.yaml")
     model, pose = scene_for(spec)
-    built = build(QUADRUPED, WalkTask())
+    built = build(QUADRUPED, spec.robot.task)  # the suggested task (the residual trot for this robot)
     assert pose == pytest.approx(built.start_qpos)
     assert pose[built.servo_qpos] == pytest.approx(built.default_pose, abs=0.05)  # held near its targets
     assert pose[2] - built.floor_z == pytest.approx(built.standing_height)

@@ -29,6 +29,8 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import yaml
+
 from bsn.errors import BsnError
 from bsn.robots import RobotModel
 from bsn.robots.model import Actuator
@@ -346,7 +348,7 @@ def suggest(
         if task == "walk":
             choice = suggested_walk(mjcf or urdf, kind)
             built, task_fields, train_fields = choice.built, choice.task, choice.train
-            notes = actuation_notes(built) + choice.notes
+            notes = actuation_notes(built, task_fields) + choice.notes
         else:
             built, task_fields, train_fields, notes = build(mjcf or urdf, task_params(task), kind), {}, {}, []
         robot = robot_of(built)
@@ -381,5 +383,5 @@ def suggest(
 
 
 def _flow_mapping(fields: dict) -> str:
-    """{key: value, ...} as YAML flow text (the values are names and numbers)."""
-    return "{" + ", ".join(f"{k}: {v}" for k, v in fields.items()) + "}"
+    """{key: value, ...} as one line of YAML flow text that loads back as `fields`."""
+    return yaml.safe_dump(fields, default_flow_style=True, sort_keys=False, width=10**6).strip()

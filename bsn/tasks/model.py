@@ -816,8 +816,9 @@ def default_forward_weight(built: TaskModel) -> float:
     return 1.0 / max(built.standing_height, 0.1)
 
 
-def actuation_notes(built: TaskModel) -> list[str]:
-    """What bsn chose to drive a walk robot with, in words (`bsn suggest` writes them as comments)."""
+def actuation_notes(built: TaskModel, task_fields: dict | None = None) -> list[str]:
+    """What bsn chose to drive a walk robot with, in words (`bsn suggest` writes them as comments);
+    `task_fields`, walk's parameters the spec sets, go into the line that shows how to set the pose."""
     model = built.model
     if built.default_pose is None:
         kind = "torque motors bsn added" if (model.actuator_biastype == 0).all() else "actuators"
@@ -826,12 +827,13 @@ def actuation_notes(built: TaskModel) -> list[str]:
     kp = -float(model.actuator_biasprm[0, 1])
     half = float(model.actuator_gainprm[0, 0]) / kp  # the action scale
     pose = ", ".join(f"{n}: {a:.3g}" for n, a in zip(names, built.default_pose, strict=True))
+    fields = "".join(f"{k}: {v}, " for k, v in (task_fields or {}).items())
     return [
         f"walk: actuation position (the model has no actuators): a PD servo per joint, kp {kp:.3g}, "
-        f"kv {-model.actuator_biasprm[0, 2]:.3g}, targets = standing pose +- {half:.3g} rad",
+        f"kv {-model.actuator_biasprm[0, 2]:.3g}, targets = standing pose {'+ gait ' if built.gait else ''}+- {half:.3g} rad",
         f"standing pose from {built.standing_source}, base {built.standing_height:.3f} m above the floor; "
         f"forward reward {default_forward_weight(built):.3g} per m/s by default (1 per standing height)",
-        f"(to set it: task: {{name: walk, default_pose: {{{pose}}}}})",
+        f"(to set it: task: {{name: walk, {fields}default_pose: {{{pose}}}}})",
     ]
 
 

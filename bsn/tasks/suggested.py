@@ -9,11 +9,13 @@ steps on both seeds measured. Uniform-random warm-up actions break the generator
 174 steps at +-0.1 rad, Spot in 41, where zero action stays up for all 1,000: examples/new_robot/public/
 zero_action.py --uniform), so the suggestion also sets train.random_steps to 0: the first policy's own
 noise is small (its log-std starts at -1.5, about +-0.02 rad here).
-A biped falls with a trot under it (Berkeley Humanoid in 12 steps), so the generator is tried first.
+A biped falls with a trot under it (the Berkeley Humanoid after 0.65 s), so the generator is tried first:
+it must keep the robot up and carry it forward (+x, the direction walk pays) by itself.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -26,6 +28,7 @@ from bsn.tasks.model import TaskModel, build
 RESIDUAL_TROT = {"gait": "trot", "gait_stride": 0.3, "action_scale": 0.1}
 RESIDUAL_TRAIN = {"random_steps": 0}
 TRIAL_SECONDS = 20.0  # the generator alone must keep the robot up this long (400 of walk's 0.05 s steps)
+TRIAL_EPISODES = 3  # from this many reset seeds (the reset noise differs)
 
 
 @dataclass
@@ -39,48 +42,60 @@ class WalkChoice:
 
 
 def suggested_walk(path: str | Path, kind: str | None = None) -> WalkChoice:
-    """The residual trot where it is built and its generator alone stands for TRIAL_SECONDS, else plain walk."""
+    """The residual trot where it is built and its generator alone keeps the robot up for TRIAL_SECONDS
+    and moves it forward, on each of TRIAL_EPISODES reset seeds; else plain walk, with the reason."""
     from bsn.tasks.walk import WalkEnv  # the env module imports this package's model at import time
 
     try:
         env = WalkEnv(str(path), kind, **RESIDUAL_TROT)
     except RobotModelError as exc:
-        reason = str(exc).removeprefix(f"{Path(path).resolve()}: ").removeprefix("task.gait: ")
-        # From the standing search: the poses stood, the gait could not run from any; keep the last reason.
-        reason = reason.rpartition("stands, but ")[2].partition(". Give task.default_pose")[0] or reason
-        plain = build(path, WalkTask(), kind)  # raises for a robot that cannot stand at all
-        return WalkChoice(plain, notes=[f"gait: none (the trot generator cannot run here: {reason})"])
+        return _plain(path, kind, f"the trot generator cannot run here: {_last_reason(str(exc), path)}")
     try:
-        steps, forward = _trial(env)
+        trials = [_trial(env, seed) for seed in range(TRIAL_EPISODES)]
     finally:
         env.close()
-    if steps * env.dt < TRIAL_SECONDS:
-        seconds = steps * env.dt
-        return WalkChoice(
-            build(path, WalkTask(), kind),
-            notes=[f"gait: none (with the trot generator at zero action the robot falls after {seconds:.2g} s)"],
-        )
+    fallen = [seconds for seconds, _, stood in trials if not stood]
+    if fallen:
+        return _plain(path, kind, f"with the trot generator at zero action the robot falls after {min(fallen):.2g} s")
+    forward = min(distance for _, distance, _ in trials)
+    if forward <= 0:
+        return _plain(path, kind, f"the trot generator alone moves the robot {forward:.1f} m in {TRIAL_SECONDS:g} s")
     return WalkChoice(
         build(path, WalkTask(**RESIDUAL_TROT), kind),  # as the env's, but named by the path as given
         task=dict(RESIDUAL_TROT),
         train=dict(RESIDUAL_TRAIN),
         notes=[
             f"gait: trot, the policy as a residual on it: the generator alone (zero action) stays up and walks "
-            f"{forward:.2g} m in {TRIAL_SECONDS:g} s; actions move its set points by at most "
-            f"{RESIDUAL_TROT['action_scale']} rad, and random_steps: 0 (uniform-random warm-up actions break "
-            "its gait). For plain PD targets instead: task: walk, and drop the train line",
+            f"at least {forward:.1f} m in {TRIAL_SECONDS:g} s ({TRIAL_EPISODES} episodes); actions add at most "
+            f"{RESIDUAL_TROT['action_scale']} rad to its set points, and random_steps: 0 (uniform-random warm-up "
+            "actions break its gait). For plain PD targets instead: task: walk and no train line (bsn then finds "
+            "its own standing pose, and targets +- 0.25 rad)",
         ],
     )
 
 
-def _trial(env) -> tuple[int, float]:
-    """Steps the robot stays healthy at zero action (up to TRIAL_SECONDS), and how far forward (+x) it went."""
-    _, info = env.reset(seed=0)
-    trial_steps = round(TRIAL_SECONDS / env.dt)
+def _plain(path: str | Path, kind: str | None, why: str) -> WalkChoice:
+    """Plain walk (raises for a robot that cannot stand at all), saying why the trot was not chosen."""
+    return WalkChoice(build(path, WalkTask(), kind), notes=[f"gait: none ({why})"])
+
+
+def _last_reason(message: str, path: str | Path) -> str:
+    """One reason from a gait error: the standing search lists every pose it tried ('pose [...] stands, but
+    REASON', or how it fell); the last pose that stood says why the gait could not run."""
+    message = message.removeprefix(f"{Path(path).resolve()}: ").removeprefix("task.gait: ")
+    refusals = [part.rpartition("stands, but ")[2] for part in message.split("; ") if "stands, but " in part]
+    return refusals[-1].partition(". Give task.default_pose")[0] if refusals else message
+
+
+def _trial(env, seed: int) -> tuple[float, float, bool]:
+    """Zero action from the reset of `seed` for TRIAL_SECONDS: seconds the robot stayed healthy, how far
+    forward (+x, walk's reward direction) it went, and whether it stayed up for all of it."""
+    _, info = env.reset(seed=seed)
     start = info["x_position"]
     zero = np.asarray(env._centre, dtype=np.float64)
-    for step in range(trial_steps):
+    steps = math.ceil(TRIAL_SECONDS / env.dt - 1e-9)
+    for step in range(steps):
         _, _, terminated, _, info = env.step(zero)
         if terminated:
-            return step + 1, info["x_position"] - start
-    return trial_steps, info["x_position"] - start
+            return (step + 1) * env.dt, info["x_position"] - start, False
+    return steps * env.dt, info["x_position"] - start, True

@@ -3,8 +3,8 @@
 # 8 actuators in 5 tactics. Edit freely; `bsn validate` checks the result.
 # walk: actuation position (the model has no actuators): a PD servo per joint, kp 57.1, kv 1.14, targets = standing pose +- 0.1 rad
 # standing pose from the zero pose clipped into range, base 0.392 m above the floor; forward reward 2.55 per m/s by default (1 per standing height)
-# (to set it: task: {name: walk, default_pose: {FR_thigh_joint: 0, FR_calf_joint: 0, FL_thigh_joint: 0, FL_calf_joint: 0, RR_thigh_joint: 0, RR_calf_joint: 0, RL_thigh_joint: 0, RL_calf_joint: 0}})
-# gait: trot, the policy as a residual on it: the generator alone (zero action) stays up and walks 5.2 m in 20 s; actions move its set points by at most 0.1 rad, and random_steps: 0 (uniform-random warm-up actions break its gait). For plain PD targets instead: task: walk, and drop the train line
+# (to set it: task: {name: walk, gait: trot, gait_stride: 0.3, action_scale: 0.1, default_pose: {FR_thigh_joint: 0, FR_calf_joint: 0, FL_thigh_joint: 0, FL_calf_joint: 0, RR_thigh_joint: 0, RR_calf_joint: 0, RL_thigh_joint: 0, RL_calf_joint: 0}})
+# gait: trot, the policy as a residual on it: the generator alone (zero action) stays up and walks at least 3.6 m in 20 s (3 episodes); actions add at most 0.1 rad to its set points, and random_steps: 0 (uniform-random warm-up actions break its gait). For plain PD targets instead: task: walk and no train line (bsn then finds its own standing pose, and targets +- 0.25 rad)
 name: quadruped_trot_5p
 robot: {urdf: quadruped.urdf, task: {name: walk, gait: trot, gait_stride: 0.3, action_scale: 0.1}}
 train: {random_steps: 0}
