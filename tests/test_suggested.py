@@ -57,6 +57,7 @@ def test_a_generator_that_cannot_run_says_why_in_one_reason(monkeypatch, tmp_pat
 
 def test_a_model_with_its_own_motors_keeps_them_and_gets_no_gait(tmp_path):
     text = suggest(mjcf=ANT, task="walk", relative_to=tmp_path)
+    assert "# walk drives 8 torque motors: the model's own, or bsn's for task.actuation: torque" in text
     assert "# gait: none (the trot generator cannot run here: trot moves the PD servos' set points" in text
     assert "task: walk}\ntactics:" in text and "train:" not in text
 

@@ -821,8 +821,8 @@ def actuation_notes(built: TaskModel, task_fields: dict | None = None) -> list[s
     `task_fields`, walk's parameters the spec sets, go into the line that shows how to set the pose."""
     model = built.model
     if built.default_pose is None:
-        kind = "torque motors bsn added" if (model.actuator_biastype == 0).all() else "actuators"
-        return [f"walk drives {model.nu} {kind} (the model's own, or task.actuation: torque)"]
+        kind = "torque motors" if (model.actuator_biastype == 0).all() else "actuators"
+        return [f"walk drives {model.nu} {kind}: the model's own, or bsn's for task.actuation: torque"]
     names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, int(j)) for j in model.actuator_trnid[:, 0]]
     kp = -float(model.actuator_biasprm[0, 1])
     half = float(model.actuator_gainprm[0, 0]) / kp  # the action scale
