@@ -4,8 +4,9 @@ the generator alone keeps the robot up, walk's plain PD targets otherwise.
 Why the residual trot: on Go1 from a bare description file, plain PD targets (+-0.25 rad around the
 standing pose) learnt to stand at best (about 1,000, under a metre in 50 s, every probe in
 examples/new_robot/README.md); the trot generator with a stride walks by itself (zero action: 9.2 m in
-50 s) and a policy that adds at most 0.1 rad to it, acting from its first step, walked 18-19 m by 100k
-steps on both seeds measured. Uniform-random warm-up actions break the generator's gait (Go1 falls in
+50 s) and a policy that adds at most 0.1 rad to it, acting from its first step, walked 18-19 m per
+episode at 100k steps on two of three seeds (the third 1.8 m; Go1's suggested 9-tactic BSN 21.6 m, one
+seed). Spot's critic diverged on it (one seed): not a solved problem, the best start bsn has. Uniform-random warm-up actions break the generator's gait (Go1 falls in
 174 steps at +-0.1 rad, Spot in 41, where zero action stays up for all 1,000: examples/new_robot/public/
 zero_action.py --uniform), so the suggestion also sets train.random_steps to 0: the first policy's own
 noise is small (its log-std starts at -1.5, about +-0.02 rad here).
