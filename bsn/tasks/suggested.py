@@ -10,7 +10,7 @@ seed). Spot's critic diverged on it (one seed): not a solved problem, the best s
 174 steps at +-0.1 rad, Spot in 41, where zero action stays up for all 1,000: examples/new_robot/public/
 zero_action.py --uniform), so the suggestion also sets train.random_steps to 0: the first policy's own
 noise is small (its log-std starts at -1.5, about +-0.02 rad here).
-A biped falls with a trot under it (the Berkeley Humanoid after 0.65 s), so the generator is tried first:
+A biped falls with a trot under it (the Berkeley Humanoid after 0.45 s in `bsn suggest`'s trial), so the generator is tried first:
 it must keep the robot up and carry it forward (+x, the direction walk pays) by itself.
 """
 
