@@ -182,6 +182,15 @@ def test_crossq_defaults_and_an_override_of_the_algorithm_brings_the_new_ones(wr
     assert not apply_overrides(paper, ["train.preset=sac"]).train.value_network
 
 
+def test_an_override_reads_numbers_as_a_spec_file_does(write_spec):
+    from bsn.spec import apply_overrides
+
+    base = "name: h\nrobot: {env: Hopper-v5}\ntactics: [{name: a, actuators: ['0..2']}]\n"
+    in_file = load_spec(write_spec(base + "train: {critic_lr: 3e-4, tau: 1E-2}\n")).train
+    overridden = apply_overrides(load_spec(write_spec(base, "ok.yaml")), ["train.critic_lr=3e-4", "train.tau=1E-2"])
+    assert (in_file.critic_lr, in_file.tau) == (overridden.train.critic_lr, overridden.train.tau) == (3e-4, 1e-2)
+
+
 def test_a_bad_override_is_worded_as_validate_words_the_same_value_in_a_file(write_spec):
     from bsn.spec import apply_overrides
     from bsn.spec.overrides import OverrideError

@@ -8,6 +8,7 @@ import yaml
 from pydantic import ValidationError
 
 from bsn.errors import BsnError
+from bsn.spec.yaml_source import load_value
 from bsn.spec.models import PRESET_POLICY, PolicySettings, Spec, TrainConfig, without_union_tags
 
 
@@ -23,7 +24,7 @@ def parse_overrides(items: list[str]) -> dict[str, Any]:
         if not sep or not key.startswith("train.") or len(key) <= 6:
             raise OverrideError(f"--set {item!r}: expected train.KEY=VALUE")
         try:
-            parsed[key[6:]] = yaml.safe_load(value) if value else value
+            parsed[key[6:]] = load_value(value) if value else value
         except yaml.YAMLError:
             raise OverrideError(f"--set {item!r}: the value is not valid YAML") from None
     return parsed

@@ -100,6 +100,11 @@ _Loader.add_implicit_resolver(
 )
 
 
+def load_value(text: str) -> object:
+    """One YAML value read as spec files read it (so `--set train.critic_lr=3e-4` is a number)."""
+    return yaml.load(text, Loader=_Loader)
+
+
 class _TooBig(Exception):
     def __init__(self, node: yaml.Node):
         self.node = node
