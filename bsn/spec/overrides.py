@@ -8,8 +8,8 @@ import yaml
 from pydantic import ValidationError
 
 from bsn.errors import BsnError
-from bsn.spec.yaml_source import load_value
 from bsn.spec.models import PRESET_POLICY, PolicySettings, Spec, TrainConfig, without_union_tags
+from bsn.spec.yaml_source import load_value
 
 
 class OverrideError(BsnError, ValueError):

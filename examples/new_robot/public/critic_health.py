@@ -32,7 +32,10 @@ def _number(text: str) -> float:
 def windows(run_dir: Path, window: int) -> list[tuple[int, int, float, float, float, float]]:
     """(start, end, median critic loss, max critic loss, median mean Q, mean evaluation return) per
     window (start, end] that has metrics; the evaluation column is nan where no evaluation fell in it."""
-    metrics = [(int(r["step"]), _number(r["losses/critic"]), _number(r["charts/q_mean"])) for r in _rows(run_dir / "metrics.csv")]
+    metrics = [
+        (int(r["step"]), _number(r["losses/critic"]), _number(r["charts/q_mean"]))
+        for r in _rows(run_dir / "metrics.csv")
+    ]
     evaluations = [(int(r["step"]), float(r["mean_return"])) for r in _rows(run_dir / "evaluations.csv")]
     out = []
     last = max(step for step, _, _ in metrics)
