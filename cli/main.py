@@ -453,7 +453,9 @@ def results_export(
     run_dirs: Annotated[
         list[Path] | None,
         typer.Argument(
-            help="`bsn train` run directories to export instead of a workspace (needs --env).", metavar="RUN_DIRS"
+            help="`bsn train` run directories to export instead of a workspace (needs --env); LABEL=RUN_DIR "
+            "exports one under LABEL instead of its spec's name (needed for a run trained with --set).",
+            metavar="RUN_DIRS",
         ),
     ] = None,
     workspace: Annotated[Path, typer.Option(help="Workspace with results.db.")] = Path("workspace"),
@@ -465,7 +467,7 @@ def results_export(
 ) -> None:
     """Write every evaluation of a workspace to OUT/ENV_evaluations.csv, one row per (algo, seed, step);
     rows already in the file that the workspace no longer has are kept. With RUN_DIRS: their
-    evaluations (algo = each spec's name) into OUT/ENV_evaluations.csv for the one --env given, and where
+    evaluations (algo = each spec's name, or LABEL for LABEL=RUN_DIR) into OUT/ENV_evaluations.csv for the one --env given, and where
     they measured it each episode's forward distance into OUT/ENV_forward.csv."""
     from bsn.study import diagnostics as tactic_diagnostics
     from bsn.study import forward

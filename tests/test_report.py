@@ -521,6 +521,39 @@ def test_cli_export_of_train_run_directories(tmp_path):
     assert not_a_run.exit_code == 1 and "not a run directory" in not_a_run.stderr
 
 
+def test_a_run_trained_with_set_exports_only_under_a_label_of_its_own(tmp_path):
+    from bsn.spec import apply_overrides, load_spec
+    from bsn.storage.run_dir import write_json
+
+    text = "name: tiny\nrobot: {env: Hopper-v5}\ntactics: [{name: a, actuators: ['0..2']}]\n"
+    (tmp_path / "tiny.yaml").write_text(text)
+    spec = load_spec(tmp_path / "tiny.yaml")
+
+    def run(name, changes):
+        path = _bsn_run(tmp_path / name, seed=0)
+        (path / "spec.yaml").write_text(text)
+        trained = apply_overrides(spec, changes).model_dump(mode="json")
+        write_json(path / "config.json", {"spec": trained, "seed": 0})
+        (path / "evaluations.csv").write_text(f"step,mean_return,std_return,returns\n500,{len(name)},0,{len(name)}\n")
+        return str(path)
+
+    as_written = run("a", ["train.total_steps=5000", "train.eval_every=500"])  # options, not changes
+    lower_lr = run("lower_lr", ["train.critic_lr=3e-4"])
+    runner = CliRunner()
+    out = ["--env", "Walk", "--out", str(tmp_path / "docs")]
+    assert runner.invoke(app, ["results", "export", as_written, *out]).exit_code == 0
+    refused = runner.invoke(app, ["results", "export", lower_lr, *out])
+    assert refused.exit_code == 1
+    assert f"{lower_lr} was trained with changes to its spec (critic_lr 0.001 -> 0.0003)" in refused.stderr
+    assert f"LABEL={lower_lr}" in refused.stderr
+    labelled = runner.invoke(app, ["results", "export", f"tiny_lr3e-4={lower_lr}", *out])
+    assert labelled.exit_code == 0, labelled.stderr
+    rows = evaluations.read(tmp_path / "docs" / "Walk_evaluations.csv")
+    assert [(r.algo, r.seed, r.mean) for r in rows] == [("tiny", 0, 1.0), ("tiny_lr3e-4", 0, 8.0)]
+    empty = runner.invoke(app, ["results", "export", f"={lower_lr}", *out])
+    assert empty.exit_code == 1 and "the label before '=' is empty" in empty.stderr
+
+
 def test_export_of_two_run_directories_of_one_seed_is_refused(tmp_path):
     for name in ("a", "b"):
         _bsn_run(tmp_path / name, seed=0)

@@ -23,7 +23,7 @@ import platform
 import subprocess
 from importlib import metadata
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from bsn.errors import BsnError
 
@@ -33,6 +33,11 @@ if TYPE_CHECKING:
 CONFIG = "config.json"
 METRICS = "metrics.csv"
 EVALUATIONS = "evaluations.csv"
+# Train fields that say how a run ran, not what it learnt with (bsn train's options; how it computed):
+# setting them does not make it a different configuration.
+RUN_OPTIONS = frozenset(
+    {"total_steps", "eval_every", "eval_episodes", "checkpoint_every", "log_every", "device", "precision", "compile"}
+)
 
 
 class RunError(BsnError):
@@ -95,6 +100,23 @@ class RunDir:
         spec = Spec.model_validate({**config["spec"], "train": as_it_ran(config["spec"]["train"])})
         spec._path = Path(config["spec_dir"]) / "spec.yaml"  # relative robot paths resolve as they did
         return spec, config
+
+    def overridden(self) -> dict[str, tuple[Any, Any]]:
+        """Train fields the run changed from its spec file (`bsn train --set`): {field: (file's, run's)}.
+        RUN_OPTIONS (steps, evaluation and checkpoint intervals, device, precision) do not count;
+        neither does a field the run recorded no value for. Empty when the run kept no spec.yaml."""
+        from bsn.spec.models import as_it_ran, load_spec
+
+        if not self.spec_yaml.is_file():
+            return {}
+        config = self.config()
+        ran = as_it_ran(config["spec"]["train"])
+        written = load_spec(self.spec_yaml).train.model_dump(mode="json")
+        return {
+            key: (written[key], ran[key])
+            for key in sorted(set(written) & set(ran) - RUN_OPTIONS)
+            if written[key] != ran[key]
+        }
 
     def checkpoints(self) -> list[Path]:
         """Checkpoint files, oldest first."""

@@ -27,7 +27,7 @@ import numpy as np
 
 from bsn.errors import BsnError
 from bsn.storage.run_dir import RunDir, read_csv
-from bsn.study.evaluations import read_table, write_replacing_runs
+from bsn.study.evaluations import labelled_runs, read_table, write_replacing_runs
 from bsn.study.results import ResultsDB
 
 FIELDS = ("algo", "seed", "step", "tactic", "entropy", "alpha")
@@ -214,12 +214,13 @@ def from_db(db: ResultsDB, env: str, include_unfinished: bool = True) -> list[Ta
 
 
 def from_run_dirs(run_dirs: Iterable[str | Path]) -> list[TacticRow]:
-    """The tactic metrics of `bsn train` run directories (algo = the spec's name), as from_db."""
+    """The tactic metrics of `bsn train` run directories (algo = the label or the spec's name, as
+    evaluations.labelled_runs reads them), as from_db."""
     rows = []
-    for path in run_dirs:
+    for algo, path, _ in labelled_runs(run_dirs):
         config = run_config(path)
         if curves := tactic_curves(path):
-            rows += _on_its_grid(config["spec"]["name"], int(config["seed"]), Path(path), curves)
+            rows += _on_its_grid(algo, int(config["seed"]), path, curves)
     return sorted(rows, key=lambda r: r.key)
 
 

@@ -131,24 +131,52 @@ def from_db(db: ResultsDB, env: str, include_unfinished: bool = True) -> list[Ev
     return [rows[k] for k in sorted(rows)]
 
 
+def labelled_runs(items: Iterable[str | Path]) -> list[tuple[str, Path, dict]]:
+    """(algo, run directory, its config.json) per `bsn results export` item: RUN_DIR (algo = the spec's
+    name) or LABEL=RUN_DIR. A run trained with `--set` changes is refused unlabelled: under its spec's
+    name its rows would replace, in the CSV, those of the run of the spec as written."""
+    from bsn.storage.run_dir import RunDir
+
+    out = []
+    seen: dict[tuple[str, int], str] = {}
+    for item in items:
+        text = str(item)
+        label, path = None, Path(text)
+        if "=" in text and not path.exists():  # a run directory whose name holds '=' stays a path
+            label, _, rest = text.partition("=")
+            path = Path(rest)
+        if label is not None and not label.strip():
+            raise EvaluationsError(f"{text}: the label before '=' is empty")
+        run = RunDir(path)
+        config = run.config()  # RunError for a folder that holds no run
+        if label is None and (changed := run.overridden()):
+            name = config["spec"]["name"]
+            what = ", ".join(f"{key} {written!r} -> {ran!r}" for key, (written, ran) in changed.items())
+            raise EvaluationsError(
+                f"{path} was trained with changes to its spec ({what}): give it a label of its own, "
+                f"LABEL={path}, so that its rows do not replace those of {name} as written"
+            )
+        algo = label if label is not None else config["spec"]["name"]
+        key = (algo, int(config["seed"]))
+        if key in seen:
+            raise EvaluationsError(f"{seen[key]} and {path} are both {algo} seed {key[1]}")
+        seen[key] = str(path)
+        out.append((algo, path, config))
+    return out
+
+
 def from_run_dirs(run_dirs: Iterable[str | Path]) -> list[Evaluation]:
-    """Every evaluation of `bsn train` run directories: algo = the spec's name, seed and commit as
-    the run recorded them."""
+    """Every evaluation of `bsn train` run directories (items as `labelled_runs` reads them): algo = the
+    label or the spec's name, seed and commit as the run recorded them."""
     from bsn.storage.run_dir import RunDir, read_json
 
     rows: dict[tuple, Evaluation] = {}
-    seen: dict[tuple[str, int], str | Path] = {}
-    for path in run_dirs:
+    for algo, path, config in labelled_runs(run_dirs):
         run = RunDir(path)
-        config = run.config()  # RunError for a folder that holds no run
-        name_seed = (config["spec"]["name"], int(config["seed"]))
-        if name_seed in seen:
-            raise EvaluationsError(f"{seen[name_seed]} and {path} are both {name_seed[0]} seed {name_seed[1]}")
-        seen[name_seed] = path
         versions = read_json(run.versions_file) if run.versions_file.is_file() else {}
         for e in run.evaluations():
             row = Evaluation(
-                config["spec"]["name"],
+                algo,
                 int(config["seed"]),
                 e["step"],
                 e["mean"],

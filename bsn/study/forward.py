@@ -22,7 +22,7 @@ from typing import NamedTuple
 import numpy as np
 
 from bsn.storage.run_dir import RunDir, read_json
-from bsn.study.evaluations import read_table, write_replacing_runs
+from bsn.study.evaluations import labelled_runs, read_table, write_replacing_runs
 
 FIELDS = ("algo", "seed", "step", "mean_forward", "forward", "commit")
 SUFFIX = "_forward.csv"
@@ -49,18 +49,17 @@ def csv_path(folder: str | Path, env: str) -> Path:
 
 
 def from_run_dirs(run_dirs: Iterable[str | Path]) -> list[ForwardRow]:
-    """The measured distances of `bsn train` run directories (algo = the spec's name); a run, or an
-    evaluation, that measured none has no rows."""
+    """The measured distances of `bsn train` run directories (algo = the label or the spec's name, as
+    evaluations.labelled_runs reads them); a run, or an evaluation, that measured none has no rows."""
     rows = []
-    for path in run_dirs:
+    for algo, path, config in labelled_runs(run_dirs):
         run = RunDir(path)
-        config = run.config()
         versions = read_json(run.versions_file) if run.versions_file.is_file() else {}
         for e in run.evaluations():
             if "forward" in e:
                 rows.append(
                     ForwardRow(
-                        config["spec"]["name"],
+                        algo,
                         int(config["seed"]),
                         e["step"],
                         tuple(e["forward"]),
