@@ -550,8 +550,38 @@ def test_a_run_trained_with_set_exports_only_under_a_label_of_its_own(tmp_path):
     assert labelled.exit_code == 0, labelled.stderr
     rows = evaluations.read(tmp_path / "docs" / "Walk_evaluations.csv")
     assert [(r.algo, r.seed, r.mean) for r in rows] == [("tiny", 0, 1.0), ("tiny_lr3e-4", 0, 8.0)]
-    empty = runner.invoke(app, ["results", "export", f"={lower_lr}", *out])
-    assert empty.exit_code == 1 and "the label before '=' is empty" in empty.stderr
+    for bad in ("", "a,b"):
+        refused = runner.invoke(app, ["results", "export", f"{bad}={lower_lr}", *out])
+        assert refused.exit_code == 1 and f"{bad!r} before '=' is not a label" in refused.stderr
+
+
+def test_what_counts_as_a_change_to_a_runs_spec(tmp_path):
+    from bsn.spec import load_spec
+    from bsn.storage.run_dir import RunDir, write_json
+
+    text = "name: old\nrobot: {env: Hopper-v5}\ntactics: [{name: a, actuators: ['0..2']}]\n"
+    run = RunDir(tmp_path / "old")
+    run.path.mkdir()
+    run.spec_yaml.write_text(text)
+    # A run from before CrossQ was the default: its spec named no algorithm and it trained SAC, whose
+    # values it recorded without the fields added since; today's default (CrossQ) is not a change.
+    sac = load_spec(run.spec_yaml).train.model_dump(mode="json")
+    sac |= {"actor_lr": 3e-4, "critic_lr": 3e-4, "alpha_lr": 3e-4, "critic_hidden": [256, 256]}
+    for later in ("algorithm", "adam_betas", "policy_delay", "exploration_noise_beta"):
+        sac.pop(later)
+    write_json(run.config_file, {"spec": {"name": "old", "train": sac}, "seed": 0})
+    assert run.overridden() == {}
+    write_json(run.config_file, {"spec": {"name": "old", "train": {**sac, "gamma": 0.98}}, "seed": 0})
+    assert run.overridden() == {"gamma": (0.99, 0.98)}
+    # A spec.yaml today's code refuses: the export says so and how to go on, rather than a traceback.
+    run.spec_yaml.write_text(text + "train: {no_such_field: 1}\n")
+    refused = CliRunner().invoke(app, ["results", "export", str(run.path), "--env", "E", "--out", str(tmp_path / "d")])
+    assert refused.exit_code == 1 and "its spec.yaml no longer validates" in refused.stderr
+    assert f"export it as LABEL={run.path}" in refused.stderr
+    # Trained from a Spec object (no spec.yaml): the recorded --set changes count, the options do not.
+    run.spec_yaml.unlink()
+    write_json(run.config_file, {"spec": {"name": "old", "train": sac}, "seed": 0, "overrides": {"tau": 0.01}})
+    assert run.overridden() == {"tau": (None, 0.01)}
 
 
 def test_export_of_two_run_directories_of_one_seed_is_refused(tmp_path):

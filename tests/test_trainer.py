@@ -52,6 +52,8 @@ def test_run_directory_contents(write_spec, tmp_path):
     assert list((d / "tb").iterdir()), "TensorBoard events missing"
     config = json.loads((d / "config.json").read_text())
     assert config["spec"]["train"]["gamma"] == 0.98 and config["seed"] == 0  # --set values are recorded
+    assert config["overrides"] == {"gamma": 0.98}  # and which they were, so an export can tell
+    assert RunDir(d).overridden() == {"gamma": (0.99, 0.98)}
     header = read_csv(d / "metrics.csv")[0].keys()
     for node in ("hip", "knee", "ankle"):
         assert {f"tactic/{node}/entropy", f"tactic/{node}/log_prob", f"tactic/{node}/alpha"} <= header

@@ -36,7 +36,17 @@ EVALUATIONS = "evaluations.csv"
 # Train fields that say how a run ran, not what it learnt with (bsn train's options; how it computed):
 # setting them does not make it a different configuration.
 RUN_OPTIONS = frozenset(
-    {"total_steps", "eval_every", "eval_episodes", "checkpoint_every", "log_every", "device", "precision", "compile"}
+    {
+        "total_steps",
+        "eval_every",
+        "eval_episodes",
+        "checkpoint_every",
+        "log_every",
+        "save_buffer",
+        "device",
+        "precision",
+        "compile",
+    }
 )
 
 
@@ -103,15 +113,25 @@ class RunDir:
 
     def overridden(self) -> dict[str, tuple[Any, Any]]:
         """Train fields the run changed from its spec file (`bsn train --set`): {field: (file's, run's)}.
-        RUN_OPTIONS (steps, evaluation and checkpoint intervals, device, precision) do not count;
-        neither does a field the run recorded no value for. Empty when the run kept no spec.yaml."""
-        from bsn.spec.models import as_it_ran, load_spec
+        RUN_OPTIONS (steps, evaluation and checkpoint intervals, device, precision) do not count. A run
+        with no spec.yaml (trained from a Spec object) has its recorded `--set` changes, the file's side
+        None. The file is read as the run's code read it: a field added since that the run has no value
+        for takes its old value (an old spec naming no algorithm was SAC). SpecError where the file no
+        longer validates."""
+        from bsn.spec.models import _FIELDS_ADDED_LATER, as_it_ran, spec_from_data
+        from bsn.spec.yaml_source import load_yaml
 
-        if not self.spec_yaml.is_file():
-            return {}
         config = self.config()
-        ran = as_it_ran(config["spec"]["train"])
-        written = load_spec(self.spec_yaml).train.model_dump(mode="json")
+        if not self.spec_yaml.is_file():
+            changes = config.get("overrides") or {}
+            return {key: (None, value) for key, value in sorted(changes.items()) if key not in RUN_OPTIONS}
+        recorded = config["spec"]["train"]
+        data, source = load_yaml(self.spec_yaml)
+        if isinstance(data, dict) and isinstance(data.get("train") or {}, dict):
+            missing = {key: value for key, value in _FIELDS_ADDED_LATER.items() if key not in recorded}
+            data["train"] = {**missing, **(data.get("train") or {})}
+        written = spec_from_data(data, source, self.spec_yaml.resolve()).train.model_dump(mode="json")
+        ran = as_it_ran(recorded)
         return {
             key: (written[key], ran[key])
             for key in sorted(set(written) & set(ran) - RUN_OPTIONS)

@@ -30,11 +30,12 @@ from __future__ import annotations
 import csv
 import json
 import math
+import re
 from collections.abc import Iterable
 from pathlib import Path
 from typing import NamedTuple
 
-from bsn.errors import BsnError
+from bsn.errors import BsnError, SpecError
 from bsn.study.results import ResultsDB
 
 # How a resumed run's record lists every checkout and CPU that ran a part of it, in order.
@@ -44,6 +45,9 @@ FIELDS = ("algo", "seed", "step", "mean_return", "std_return", "returns", "commi
 SUFFIX = "_evaluations.csv"
 RUN_FIELDS = ("algo", "seed", "steps", "status", "spec_hash", "commit", "wall_h", "cpu")
 RUNS_SUFFIX = "_runs.csv"
+
+
+LABEL = re.compile(r"[A-Za-z0-9_.+-]+")  # what --reference REF=A,B and CSV cells carry unquoted
 
 
 class EvaluationsError(BsnError):
@@ -145,13 +149,26 @@ def labelled_runs(items: Iterable[str | Path]) -> list[tuple[str, Path, dict]]:
         if "=" in text and not path.exists():  # a run directory whose name holds '=' stays a path
             label, _, rest = text.partition("=")
             path = Path(rest)
-        if label is not None and not label.strip():
-            raise EvaluationsError(f"{text}: the label before '=' is empty")
+            if not LABEL.fullmatch(label):
+                raise EvaluationsError(
+                    f"{text}: no such run directory, and {label!r} before '=' is not a label "
+                    "(letters, digits and . _ + - only)"
+                )
         run = RunDir(path)
         config = run.config()  # RunError for a folder that holds no run
-        if label is None and (changed := run.overridden()):
+        try:
+            changed = {} if label is not None else run.overridden()
+        except SpecError as exc:
+            raise EvaluationsError(
+                f"cannot tell whether {path} was trained with --set changes: its spec.yaml no longer "
+                f"validates ({exc}); export it as LABEL={path}"
+            ) from None
+        if changed:
             name = config["spec"]["name"]
-            what = ", ".join(f"{key} {written!r} -> {ran!r}" for key, (written, ran) in changed.items())
+            what = ", ".join(
+                f"{key} {ran!r}" if written is None else f"{key} {written!r} -> {ran!r}"
+                for key, (written, ran) in changed.items()
+            )
             raise EvaluationsError(
                 f"{path} was trained with changes to its spec ({what}): give it a label of its own, "
                 f"LABEL={path}, so that its rows do not replace those of {name} as written"

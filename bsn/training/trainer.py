@@ -445,6 +445,7 @@ def train(
             "obs_dim": trainer.agent.actor.obs_dim,
             "runtime": runtime.as_dict(),  # what actually ran: device, compile, precision, CPU, threads
             "runtime_history": [{"from_step": 0, **runtime.as_dict()}],
+            **({"overrides": changes} if changes else {}),  # `bsn results export` asks such a run for a label
             **({"task_derived": derived} if (derived := task_derived(trainer.env)) else {}),
         },
     )

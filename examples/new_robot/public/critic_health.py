@@ -38,6 +38,8 @@ def windows(run_dir: Path, window: int) -> list[tuple[int, int, float, float, fl
     ]
     evaluations = [(int(r["step"]), float(r["mean_return"])) for r in _rows(run_dir / "evaluations.csv")]
     out = []
+    if not metrics:
+        return out
     last = max(step for step, _, _ in metrics)
     for start in range(0, last, window):
         end = start + window

@@ -33,8 +33,8 @@ def main() -> None:
     kind.add_argument("--uniform", action="store_true", help="uniform-random actions (the warm-up's)")
     kind.add_argument("--noise", type=float, default=0.0, help="Gaussian actions of this std, in [-1, 1] units")
     args = parser.parse_args()
-    if args.noise < 0:
-        parser.error("--noise must be >= 0")
+    if not args.noise >= 0:  # also refuses nan
+        parser.error("--noise must be a number >= 0")
     spec = load_spec(args.spec)
     env = make_training_env(spec)
     middle = ((env.action_space.low + env.action_space.high) / 2).astype(env.action_space.dtype)
