@@ -25,6 +25,7 @@ def test_a_quadruped_whose_generator_walks_gets_the_residual_trot_and_no_random_
     walked = float(choice.notes[0].split(" walks at least ")[1].split(" m")[0])
     assert walked > 2  # the fixture's generator alone walks 3.6 m or more in 20 s on each of 3 resets
     assert suggested.suggested_walk(QUADRUPED).notes == choice.notes  # the trial's resets are seeded
+    assert len(choice.notes) == 1  # no fragility warning: under the noise it still walks most of the way
     # The written spec loads with exactly that task and warm-up.
     path = tmp_path / "q.yaml"
     path.write_text(suggest(urdf=QUADRUPED, task="walk", relative_to=tmp_path))
@@ -95,7 +96,28 @@ def test_a_control_step_that_does_not_divide_the_trial_still_counts_a_robot_that
 
 def test_a_generator_that_does_not_carry_the_robot_forward_is_not_chosen(monkeypatch):
     """Walk pays +x; a generator that stands or walks backwards (a base turned round) gets plain walk."""
-    monkeypatch.setattr(suggested, "_trial", lambda env, seed: (20.0, 0.4 if seed else -1.25, True))
+    monkeypatch.setattr(suggested, "_trial", lambda env, seed, noise=0.0: (20.0, 0.4 if seed else -1.25, True))
     choice = suggested.suggested_walk(QUADRUPED)
     assert choice.task == {} and choice.train == {}
     assert choice.notes == ["gait: none (the trot generator alone moves the robot -1.2 m in 20 s)"]
+
+
+def test_exploration_sized_noise_moves_the_trial_and_a_gait_it_breaks_gets_a_warning(monkeypatch):
+    env = gymnasium.make("bsn/Walk-v0", model=str(QUADRUPED), **suggested.RESIDUAL_TROT).unwrapped
+    still = suggested._trial(env, seed=0)
+    noisy = suggested._trial(env, seed=0, noise=suggested.TRIAL_NOISE)
+    assert noisy[2] and noisy[1] != still[1] and noisy == suggested._trial(env, seed=0, noise=suggested.TRIAL_NOISE)
+    assert noisy[1] > still[1] / 2  # the fixture's gait bears a young policy's noise (Spot's does not)
+
+    def trial(env, seed, noise=0.0):  # stays up and walks 3 m at zero action; under noise 1 m, or falls
+        return (20.0, 3.0, True) if not noise else (20.0, 1.0, True) if seed else (4.5, 0.2, False)
+
+    monkeypatch.setattr(suggested, "_trial", trial)
+    choice = suggested.suggested_walk(QUADRUPED)
+    assert choice.task["gait"] == "trot"  # a warning, not another choice: plain PD has not done better
+    assert choice.notes[1].startswith(
+        "warning: a fragile gait: under Gaussian actions of std 0.2 (a young policy's exploration) the robot "
+        "falls after 4.5 s in 1 of 3 episodes"
+    )
+    monkeypatch.setattr(suggested, "_trial", lambda env, seed, noise=0.0: (20.0, 1.0 if noise else 3.0, True))
+    assert "walks 1.0 m on average against 3.0 m at zero action" in suggested.suggested_walk(QUADRUPED).notes[1]

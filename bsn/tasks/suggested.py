@@ -11,7 +11,9 @@ seed). Spot's critic diverged on it (one seed): not a solved problem, the best s
 zero_action.py --uniform), so the suggestion also sets train.random_steps to 0: the first policy's own
 noise is small (its log-std starts at -1.5, about +-0.02 rad here).
 A biped falls with a trot under it (the Berkeley Humanoid after 0.45 s in `bsn suggest`'s trial), so the generator is tried first:
-it must keep the robot up and carry it forward (+x, the direction walk pays) by itself.
+it must keep the robot up and carry it forward (+x, the direction walk pays) by itself. It is also run
+under exploration-sized Gaussian actions; a gait that noise topples or mostly cancels (Spot's) is kept,
+since plain PD targets have done no better, but the spec says it is fragile.
 """
 
 from __future__ import annotations
@@ -30,6 +32,11 @@ RESIDUAL_TROT = {"gait": "trot", "gait_stride": 0.3, "action_scale": 0.1}
 RESIDUAL_TRAIN = {"random_steps": 0}
 TRIAL_SECONDS = 20.0  # the generator alone must keep the robot up this long (400 of walk's 0.05 s steps)
 TRIAL_EPISODES = 3  # from this many reset seeds (the reset noise differs)
+# A young policy's exploration, in [-1, 1] action units: a squashed Gaussian of std about 0.2 (+-0.02 rad
+# at action_scale 0.1). A gait it topples, or whose travel it mostly cancels, is a fragile prior: Spot's
+# (0.3 m in 50 s under it, 2.3 m at zero action; Go1's 6.9 against 9.0 m) is the one whose residual
+# policy's critic diverged.
+TRIAL_NOISE = 0.2
 
 
 @dataclass
@@ -53,6 +60,7 @@ def suggested_walk(path: str | Path, kind: str | None = None) -> WalkChoice:
         return _plain(path, kind, f"the trot generator cannot run here: {_last_reason(str(exc), path)}")
     try:
         trials = [_trial(env, seed) for seed in range(TRIAL_EPISODES)]
+        noisy = [_trial(env, seed, TRIAL_NOISE) for seed in range(TRIAL_EPISODES)]
     finally:
         env.close()
     fallen = [seconds for seconds, _, stood in trials if not stood]
@@ -71,8 +79,29 @@ def suggested_walk(path: str | Path, kind: str | None = None) -> WalkChoice:
             f"{RESIDUAL_TROT['action_scale']} rad to its set points, and random_steps: 0 (uniform-random warm-up "
             "actions break its gait). For plain PD targets instead: task: walk and no train line (bsn then finds "
             "its own standing pose, and targets +- 0.25 rad)",
+            *_fragility(trials, noisy),
         ],
     )
+
+
+def _fragility(trials: list[tuple[float, float, bool]], noisy: list[tuple[float, float, bool]]) -> list[str]:
+    """A warning line where exploration-sized noise topples the generator's gait or takes more than half of
+    its mean travel away; nothing where the gait bears it."""
+    walked = float(np.mean([distance for _, distance, _ in trials]))
+    fallen = [seconds for seconds, _, stood in noisy if not stood]
+    noisy_walked = float(np.mean([distance for _, distance, _ in noisy]))
+    if not fallen and noisy_walked >= walked / 2:
+        return []
+    what = (
+        f"falls after {min(fallen):.2g} s in {len(fallen)} of {len(noisy)} episodes"
+        if fallen
+        else f"walks {noisy_walked:.1f} m on average against {walked:.1f} m at zero action"
+    )
+    return [
+        f"warning: a fragile gait: under Gaussian actions of std {TRIAL_NOISE} (a young policy's exploration) "
+        f"the robot {what}; a residual policy on such a gait (Spot's) stood by 100k steps and its critic "
+        "diverged (examples/new_robot/README.md)"
+    ]
 
 
 def _plain(path: str | Path, kind: str | None, why: str) -> WalkChoice:
@@ -88,15 +117,23 @@ def _last_reason(message: str, path: str | Path) -> str:
     return refusals[-1].partition(". Give task.default_pose")[0] if refusals else message
 
 
-def _trial(env, seed: int) -> tuple[float, float, bool]:
-    """Zero action from the reset of `seed` for TRIAL_SECONDS: seconds the robot stayed healthy, how far
-    forward (+x, walk's reward direction) it went, and whether it stayed up for all of it."""
+def _trial(env, seed: int, noise: float = 0.0) -> tuple[float, float, bool]:
+    """Zero action (plus Gaussian noise of std `noise` in [-1, 1] action units, clipped into the action
+    space) from the reset of `seed` for TRIAL_SECONDS: seconds the robot stayed healthy, how far forward
+    (+x, walk's reward direction) it went, and whether it stayed up for all of it."""
     _, info = env.reset(seed=seed)
     start = info["x_position"]
     zero = np.asarray(env._centre, dtype=np.float64)
+    half_width = (env.action_space.high - env.action_space.low) / 2
+    rng = np.random.default_rng(seed)
     steps = math.ceil(TRIAL_SECONDS / env.dt - 1e-9)
     for step in range(steps):
-        _, _, terminated, _, info = env.step(zero)
+        action = zero
+        if noise:
+            action = np.clip(
+                zero + half_width * rng.normal(0.0, noise, zero.shape), env.action_space.low, env.action_space.high
+            )
+        _, _, terminated, _, info = env.step(action)
         if terminated:
             return (step + 1) * env.dt, info["x_position"] - start, False
     return steps * env.dt, info["x_position"] - start, True
