@@ -101,3 +101,36 @@ def test_a_run_begun_before_distances_were_measured_resumes_with_its_columns(wri
     rows = read_csv(path)
     assert [int(r["step"]) for r in rows] == [100, 150, 200, 300] and "forward" not in rows[0]
     assert forward.from_run_dirs([run.run_dir]) == []
+
+
+def test_plot_from_a_folder_draws_and_tabulates_the_distances_beside_the_returns(tmp_path):
+    from bsn.study import evaluations
+
+    folder = tmp_path / "results"
+    walked = {("bsn", 0): (10.0, 20.0), ("bsn", 1): (12.0, 22.0), ("one", 0): (1.0, 2.0), ("one", 1): (3.0, 4.0)}
+    evaluations.write(
+        evaluations.csv_path(folder, "walk"),
+        [
+            evaluations.Evaluation(algo, seed, step, 100.0 * m, 0.0, (100.0 * m,), "abc")
+            for (algo, seed), metres in walked.items()
+            for step, m in zip((500, 1000), metres, strict=True)
+        ],
+    )
+    forward.export(
+        [
+            forward.ForwardRow(algo, seed, step, (m - 0.5, m + 0.5), "abc")
+            for (algo, seed), metres in walked.items()
+            for step, m in zip((500, 1000), metres, strict=True)
+        ],
+        folder,
+        "walk",
+    )
+    result = CliRunner().invoke(app, ["plot", "--from", str(folder), "--reference", "one"])
+    assert result.exit_code == 0, result.output
+    for name in ("walk_forward.png", "walk_forward.svg", "walk_forward_seeds.png", "walk_forward.md"):
+        assert (folder / name).is_file(), name
+    table = (folder / "walk_forward.md").read_text()
+    # metres with one decimal: at 1,000 steps bsn's seeds walked 20 and 22 m, one's 2 and 4
+    assert "| bsn | 2 | 21.0 [20.0, 22.0] (21.0) |" in table
+    assert "| bsn | 2 | +18.0 [+16.0, +20.0] | 1.00 [1.00, 1.00] |" in table
+    assert "| bsn | 2 | 2100 [2000, 2200] (2100) |" in (folder / "walk.md").read_text()  # returns as before

@@ -11,9 +11,9 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
 
-from bsn.study import diagnostics
+from bsn.study import diagnostics, forward
 from bsn.study.evaluations import EvaluationsError, RunRecord, find, read_runs, runs_from_db, runs_path
-from bsn.study.report import Curves, draw, load_csv, load_curves, parse_reference
+from bsn.study.report import Curves, draw, forward_curves, load_csv, load_curves, parse_reference
 from bsn.study.results import ResultsDB
 
 Log = Callable[[str], None]
@@ -40,7 +40,8 @@ def from_csvs(
 ) -> None:
     """The ENV_evaluations.csv files given and those in `folder` (only `envs`, if given), each drawn
     beside it or into `out_dir`, with ENV_tactics.png where an ENV_tactics.csv lies beside it
-    (`tactics`: say where none does)."""
+    (`tactics`: say where none does) and the forward distance's figures and tables (ENV_forward.*)
+    where an ENV_forward.csv does."""
     sources = [*csvs, *(find(folder) if folder else [])]
     if not sources:
         raise EvaluationsError(f"{folder}: no *_evaluations.csv here")
@@ -51,6 +52,8 @@ def from_csvs(
         target = out_dir or path.parent
         env_figures(curves, target, references, read_runs(runs_path(path.parent, curves.env)), log, warn)
         committed_tactics(path.parent, curves.env, target, tactics, log, warn)
+        if (distances := forward.csv_path(path.parent, curves.env)).exists():
+            env_figures(forward_curves(distances), target, references, (), log, warn)
 
 
 def from_workspace(

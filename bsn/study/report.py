@@ -7,18 +7,20 @@ as in rliable) and the bootstrap CI of the mean; and the same statistics of each
 average over its evaluations in the last 20% of the common budget, which one unlucky
 evaluation moves far less than a single point. A second table sets every algorithm against
 a reference (bsn's SAC-1P, labelled `sac`, unless told otherwise): the difference of means
-and the probability of improvement, each with its bootstrap CI (bsn.study.stats).
+and the probability of improvement, each with its bootstrap CI (bsn.study.stats). The same figures
+and tables are drawn of the forward distance per evaluation episode where an ENV_forward.csv has it
+(`forward_curves`: a walk return cannot tell standing from walking).
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from bsn.study import evaluations
+from bsn.study import evaluations, forward
 from bsn.study.evaluations import Evaluation
 from bsn.study.results import ResultsDB
 from bsn.study.stats import bootstrap_ci, compare, iqm
@@ -32,11 +34,25 @@ REFERENCE = "sac"  # bsn's SAC-1P in the studies of docs/results.md
 class Curves:
     env: str
     steps: dict[str, np.ndarray]  # algo -> eval steps common to all its seeds
-    returns: dict[str, np.ndarray]  # algo -> [seeds, steps] mean evaluation returns
+    returns: dict[str, np.ndarray]  # algo -> [seeds, steps] mean evaluation returns (or `quantity`)
+    quantity: str = "evaluation return (deterministic)"  # what `returns` holds: the figures' y label
+    decimals: int = 0  # in the tables
 
 
-def curves_of(env: str, rows: Iterable[Evaluation]) -> Curves:
-    """Curves from evaluation rows: per algorithm, the steps every one of its seeds evaluated."""
+def forward_curves(path: str | Path) -> Curves:
+    """Curves of the mean forward distance per evaluation from an ENV_forward.csv, as env
+    "ENV_forward" (so its figures and tables are ENV_forward.png, ENV_forward.md)."""
+    rows = forward.read(path)
+    if not rows:
+        raise evaluations.EvaluationsError(f"{path}: no forward distances in it (only a header)")
+    env = Path(path).name.removesuffix(forward.SUFFIX)
+    curves = curves_of(f"{env}_forward", rows)
+    return replace(curves, quantity="forward distance per evaluation episode, m (deterministic)", decimals=1)
+
+
+def curves_of(env: str, rows: Iterable[Evaluation] | Iterable[forward.ForwardRow]) -> Curves:
+    """Curves from evaluation rows (or forward rows: any with algo, seed, step and mean): per algorithm,
+    the steps every one of its seeds evaluated."""
     per_algo: dict[str, dict[int, dict[int, float]]] = {}
     for row in rows:
         per_algo.setdefault(row.algo, {}).setdefault(row.seed, {})[row.step] = row.mean
@@ -79,7 +95,7 @@ def plot(curves: Curves, out_stem: Path, title: str | None = None, reference: st
         (line,) = ax.plot(x, y.mean(0), label=f"{algo} (n={y.shape[0]})", **color)
         ax.fill_between(x, low, high, alpha=0.2 if algo != reference else 0.12, color=line.get_color())
     ax.set_xlabel("environment steps")
-    ax.set_ylabel("evaluation return (deterministic)")
+    ax.set_ylabel(curves.quantity)
     ax.set_title(title or f"{curves.env}: mean and 95% bootstrap CI over seeds")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
@@ -121,7 +137,7 @@ def plot_seeds(curves: Curves, out_stem: Path) -> Path:
     for ax in axes[(rows - 1) * cols :]:
         ax.set_xlabel("environment steps")
     for ax in axes[::cols]:
-        ax.set_ylabel("eval return")
+        ax.set_ylabel(curves.quantity.partition(" (")[0].partition(",")[0], fontsize=8)
     fig.suptitle(f"{curves.env}: every seed", fontsize=10)
     fig.tight_layout()
     path = Path(f"{out_stem}_seeds.png")
@@ -163,14 +179,15 @@ def table(curves: Curves, budgets: tuple[int, ...] = TABLE_STEPS) -> str:
         per_seed = [returns[:, i] if (i := at_or_before(steps, b)) is not None else None for b in columns]
         if final:
             per_seed.append(_late(steps, returns, late_from, final))
-        cells = ["-" if vals is None else _summary(vals) for vals in per_seed]
+        cells = ["-" if vals is None else _summary(vals, curves.decimals) for vals in per_seed]
         lines.append(f"| {algo} | {returns.shape[0]} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 
-def _summary(per_seed: np.ndarray) -> str:
+def _summary(per_seed: np.ndarray, decimals: int = 0) -> str:
     low, high = bootstrap_ci(per_seed[:, None])
-    return f"{per_seed.mean():.0f} [{float(low[0]):.0f}, {float(high[0]):.0f}] ({iqm(per_seed):.0f})"
+    d = decimals
+    return f"{per_seed.mean():.{d}f} [{float(low[0]):.{d}f}, {float(high[0]):.{d}f}] ({iqm(per_seed):.{d}f})"
 
 
 def comparison_table(curves: Curves, reference: str = REFERENCE, rows: list[str] | None = None) -> str:
@@ -206,7 +223,8 @@ def comparison_table(curves: Curves, reference: str = REFERENCE, rows: list[str]
                 continue
             c = compare(x, y)
             (dl, dh), (pl, ph) = c.difference_ci, c.improvement_ci
-            cells += [f"{c.difference:+.0f} [{dl:+.0f}, {dh:+.0f}]", f"{c.improvement:.2f} [{pl:.2f}, {ph:.2f}]"]
+            d = curves.decimals
+            cells += [f"{c.difference:+.{d}f} [{dl:+.{d}f}, {dh:+.{d}f}]", f"{c.improvement:.2f} [{pl:.2f}, {ph:.2f}]"]
         lines.append(f"| {algo} | {curves.returns[algo].shape[0]} | " + " | ".join(cells) + " |")
     lines.append("")
     lines.append(
@@ -276,7 +294,9 @@ def draw(
     written = [*plot(curves, stem), plot_seeds(curves, stem)]
     for label, rows in map(parse_reference, [reference] if isinstance(reference, str) else reference):
         if rows and (present := [a for a in [label, *rows] if a in curves.steps]):
-            group = Curves(curves.env, {a: curves.steps[a] for a in present}, {a: curves.returns[a] for a in present})
+            group = replace(
+                curves, steps={a: curves.steps[a] for a in present}, returns={a: curves.returns[a] for a in present}
+            )
             title = f"{curves.env}: against {label} (black); mean, 95% bootstrap CI"
             written += plot(group, out_dir / f"{curves.env}_vs_{label}", title, reference=label)
     text = report(curves, reference, runs)
