@@ -134,3 +134,18 @@ def test_plot_from_a_folder_draws_and_tabulates_the_distances_beside_the_returns
     assert "| bsn | 2 | 21.0 [20.0, 22.0] (21.0) |" in table
     assert "| bsn | 2 | +18.0 [+16.0, +20.0] | 1.00 [1.00, 1.00] |" in table
     assert "| bsn | 2 | 2100 [2000, 2200] (2100) |" in (folder / "walk.md").read_text()  # returns as before
+    assert table.startswith("| walk_forward (m) | seeds |")
+    # A label with returns but no distances is named once; a broken distance file does not stop the folder.
+    evaluations.write(
+        evaluations.csv_path(folder, "walk"),
+        [
+            *evaluations.read(evaluations.csv_path(folder, "walk")),
+            evaluations.Evaluation("sb3", 0, 1000, 5.0, 0.0, (5.0,), "abc"),
+        ],
+    )
+    named = CliRunner().invoke(app, ["plot", "--from", str(folder), "--reference", "sb3"])
+    assert named.exit_code == 0 and "'sb3' has returns but no forward distances" in named.stderr.replace("\n", "")
+    forward.csv_path(folder, "walk").write_text(",".join(forward.FIELDS) + "\n")
+    broken = CliRunner().invoke(app, ["plot", "--from", str(folder)])
+    assert broken.exit_code == 0 and "no forward distances in it" in broken.stderr.replace("\n", "")
+    assert (folder / "walk.png").is_file()

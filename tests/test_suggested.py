@@ -120,4 +120,4 @@ def test_exploration_sized_noise_moves_the_trial_and_a_gait_it_breaks_gets_a_war
         "falls after 4.5 s in 1 of 3 episodes"
     )
     monkeypatch.setattr(suggested, "_trial", lambda env, seed, noise=0.0: (20.0, 1.0 if noise else 3.0, True))
-    assert "walks 1.0 m on average against 3.0 m at zero action" in suggested.suggested_walk(QUADRUPED).notes[1]
+    assert "moves 1 m on average against 3 m at zero action" in suggested.suggested_walk(QUADRUPED).notes[1]

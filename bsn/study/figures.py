@@ -53,7 +53,12 @@ def from_csvs(
         env_figures(curves, target, references, read_runs(runs_path(path.parent, curves.env)), log, warn)
         committed_tactics(path.parent, curves.env, target, tactics, log, warn)
         if (distances := forward.csv_path(path.parent, curves.env)).exists():
-            env_figures(forward_curves(distances), target, references, (), log, warn)
+            try:
+                walked = forward_curves(distances)
+            except EvaluationsError as exc:  # the returns are drawn; one bad file does not stop the folder
+                warn(f"{exc}: no forward-distance figures for {curves.env}")
+                continue
+            env_figures(walked, target, references, (), log, warn, returns=curves)
 
 
 def from_workspace(
@@ -84,18 +89,30 @@ def from_workspace(
 
 
 def env_figures(
-    curves: Curves, target: Path, references: list[str], runs: Iterable[RunRecord], log: Log, warn: Log
+    curves: Curves,
+    target: Path,
+    references: list[str],
+    runs: Iterable[RunRecord],
+    log: Log,
+    warn: Log,
+    returns: Curves | None = None,
 ) -> list[Path]:
     """One env's curves, seeds and tables; the report's text goes to `log`, a reference that names no
-    algorithm there to `warn`."""
+    algorithm there to `warn`. `returns`: these are its forward distances, so only an algorithm with
+    returns and no distances is worth a word (one without either was warned of with the returns)."""
     written, text = draw(curves, target, references, runs)
     log(text)
     for label, rows in map(parse_reference, references):
-        if label not in curves.steps:
-            warn(f"{curves.env}: no algorithm labelled {label!r}, so no comparison table (--reference LABEL)")
-        for row in rows or []:
-            if row not in curves.steps:
-                warn(f"{curves.env}: no algorithm labelled {row!r} to compare with {label}")
+        for name in [label, *(rows or [])]:
+            if name in curves.steps:
+                continue
+            if returns is not None:  # distances: an algorithm missing from the returns was warned of there
+                if name in returns.steps:
+                    warn(f"{curves.env}: {name!r} has returns but no forward distances, so no distance comparison")
+            elif name == label:
+                warn(f"{curves.env}: no algorithm labelled {label!r}, so no comparison table (--reference LABEL)")
+            else:
+                warn(f"{curves.env}: no algorithm labelled {name!r} to compare with {label}")
     log("wrote " + ", ".join(str(p) for p in written))
     return written
 

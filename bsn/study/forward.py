@@ -71,9 +71,10 @@ def from_run_dirs(run_dirs: Iterable[str | Path]) -> list[ForwardRow]:
 
 def read(path: str | Path) -> list[ForwardRow]:
     def make(r: dict) -> ForwardRow:
-        return ForwardRow(
-            r["algo"], int(r["seed"]), int(r["step"]), tuple(float(x) for x in r["forward"].split()), r["commit"]
-        )
+        distances = tuple(float(x) for x in r["forward"].split())
+        if not distances:
+            raise ValueError("no distance in the forward cell")
+        return ForwardRow(r["algo"], int(r["seed"]), int(r["step"]), distances, r["commit"])
 
     return read_table(Path(path), FIELDS, "a forward-distance", make)
 

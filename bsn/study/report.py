@@ -35,8 +35,12 @@ class Curves:
     env: str
     steps: dict[str, np.ndarray]  # algo -> eval steps common to all its seeds
     returns: dict[str, np.ndarray]  # algo -> [seeds, steps] mean evaluation returns (or `quantity`)
-    quantity: str = "evaluation return (deterministic)"  # what `returns` holds: the figures' y label
+    quantity: str = "evaluation return"  # what `returns` holds (the figures' y label)
+    unit: str = ""  # of `quantity`, beside it in the figures and tables
     decimals: int = 0  # in the tables
+
+    def label(self) -> str:
+        return f"{self.quantity} ({self.unit})" if self.unit else self.quantity
 
 
 def forward_curves(path: str | Path) -> Curves:
@@ -47,7 +51,7 @@ def forward_curves(path: str | Path) -> Curves:
         raise evaluations.EvaluationsError(f"{path}: no forward distances in it (only a header)")
     env = Path(path).name.removesuffix(forward.SUFFIX)
     curves = curves_of(f"{env}_forward", rows)
-    return replace(curves, quantity="forward distance per evaluation episode, m (deterministic)", decimals=1)
+    return replace(curves, quantity="forward distance per episode", unit="m", decimals=1)
 
 
 def curves_of(env: str, rows: Iterable[Evaluation] | Iterable[forward.ForwardRow]) -> Curves:
@@ -95,7 +99,7 @@ def plot(curves: Curves, out_stem: Path, title: str | None = None, reference: st
         (line,) = ax.plot(x, y.mean(0), label=f"{algo} (n={y.shape[0]})", **color)
         ax.fill_between(x, low, high, alpha=0.2 if algo != reference else 0.12, color=line.get_color())
     ax.set_xlabel("environment steps")
-    ax.set_ylabel(curves.quantity)
+    ax.set_ylabel(f"{curves.label()}, deterministic")
     ax.set_title(title or f"{curves.env}: mean and 95% bootstrap CI over seeds")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
@@ -137,7 +141,7 @@ def plot_seeds(curves: Curves, out_stem: Path) -> Path:
     for ax in axes[(rows - 1) * cols :]:
         ax.set_xlabel("environment steps")
     for ax in axes[::cols]:
-        ax.set_ylabel(curves.quantity.partition(" (")[0].partition(",")[0], fontsize=8)
+        ax.set_ylabel(curves.label(), fontsize=8)
     fig.suptitle(f"{curves.env}: every seed", fontsize=10)
     fig.tight_layout()
     path = Path(f"{out_stem}_seeds.png")
@@ -173,7 +177,8 @@ def table(curves: Curves, budgets: tuple[int, ...] = TABLE_STEPS) -> str:
     headers = [f"{b:,} steps: mean [95% CI] (IQM)" for b in columns]
     if final:
         headers.append(f"average of evaluations in ({late_from:,}, {final:,}]: mean [95% CI] (IQM)")
-    lines = [f"| {curves.env} | seeds | " + " | ".join(headers) + " |", "|---|---:|" + "---:|" * len(headers)]
+    name = f"{curves.env} ({curves.unit})" if curves.unit else curves.env
+    lines = [f"| {name} | seeds | " + " | ".join(headers) + " |", "|---|---:|" + "---:|" * len(headers)]
     for algo in sorted(curves.steps):
         steps, returns = curves.steps[algo], curves.returns[algo]
         per_seed = [returns[:, i] if (i := at_or_before(steps, b)) is not None else None for b in columns]
@@ -212,7 +217,9 @@ def comparison_table(curves: Curves, reference: str = REFERENCE, rows: list[str]
     ref = values(reference)
     ref_seeds = curves.returns[reference].shape[0]
     lines = [
-        f"| {curves.env} against {reference} ({ref_seeds} seeds) | seeds | " + " | ".join(headers) + " |",
+        f"| {curves.env}{f' ({curves.unit})' if curves.unit else ''} against {reference} ({ref_seeds} seeds) | seeds | "
+        + " | ".join(headers)
+        + " |",
         "|---|---:|" + "---:|" * len(headers),
     ]
     for algo in others:
@@ -293,7 +300,7 @@ def draw(
     stem = out_dir / curves.env
     written = [*plot(curves, stem), plot_seeds(curves, stem)]
     for label, rows in map(parse_reference, [reference] if isinstance(reference, str) else reference):
-        if rows and (present := [a for a in [label, *rows] if a in curves.steps]):
+        if rows and label in curves.steps and (present := [a for a in [label, *rows] if a in curves.steps]):
             group = replace(
                 curves, steps={a: curves.steps[a] for a in present}, returns={a: curves.returns[a] for a in present}
             )

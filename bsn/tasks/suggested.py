@@ -60,13 +60,16 @@ def suggested_walk(path: str | Path, kind: str | None = None) -> WalkChoice:
         return _plain(path, kind, f"the trot generator cannot run here: {_last_reason(str(exc), path)}")
     try:
         trials = [_trial(env, seed) for seed in range(TRIAL_EPISODES)]
-        noisy = [_trial(env, seed, TRIAL_NOISE) for seed in range(TRIAL_EPISODES)]
+        fallen = [seconds for seconds, _, stood in trials if not stood]
+        forward = min(distance for _, distance, _ in trials)
+        if fallen or forward <= 0:
+            noisy = []
+        else:  # only for a gait that is kept
+            noisy = [_trial(env, seed, TRIAL_NOISE) for seed in range(TRIAL_EPISODES)]
     finally:
         env.close()
-    fallen = [seconds for seconds, _, stood in trials if not stood]
     if fallen:
         return _plain(path, kind, f"with the trot generator at zero action the robot falls after {min(fallen):.2g} s")
-    forward = min(distance for _, distance, _ in trials)
     if forward <= 0:
         return _plain(path, kind, f"the trot generator alone moves the robot {forward:.1f} m in {TRIAL_SECONDS:g} s")
     return WalkChoice(
@@ -95,12 +98,12 @@ def _fragility(trials: list[tuple[float, float, bool]], noisy: list[tuple[float,
     what = (
         f"falls after {min(fallen):.2g} s in {len(fallen)} of {len(noisy)} episodes"
         if fallen
-        else f"walks {noisy_walked:.1f} m on average against {walked:.1f} m at zero action"
+        else f"moves {noisy_walked:.2g} m on average against {walked:.2g} m at zero action"
     )
     return [
         f"warning: a fragile gait: under Gaussian actions of std {TRIAL_NOISE} (a young policy's exploration) "
-        f"the robot {what}; a residual policy on such a gait (Spot's) stood by 100k steps and its critic "
-        "diverged (examples/new_robot/README.md)"
+        f"the robot {what}; on such a gait (Spot's) a residual policy ended standing at 100k steps, its critic "
+        "diverging (examples/new_robot/README.md in bsn's repository)"
     ]
 
 
