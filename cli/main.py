@@ -544,7 +544,8 @@ def plot(
 ) -> None:
     """Learning curves (mean and 95% bootstrap CI over seeds; every seed in ENV_seeds.png) and tables of
     returns and of each algorithm against --reference, per env; from results.db or from the CSVs
-    `bsn results export` writes."""
+    `bsn results export` writes (with the forward distance per episode the same way, ENV_forward.*,
+    where an ENV_forward.csv lies beside them)."""
     from bsn.study import figures
 
     def log(message: str) -> None:
