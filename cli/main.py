@@ -477,29 +477,33 @@ def results_export(
     if run_dirs:
         if not env or len(env) != 1:
             raise _fail("exporting run directories needs one --env NAME (the file is OUT/NAME_evaluations.csv)")
-        with _user_errors():
+        with _user_errors():  # every file written before anything is printed: a closed pipe cannot cut it short
             done = export(from_run_dirs(run_dirs), out_dir, env[0])
-            out.print(f"{done.path}: {done.rows} rows ({done.added} new, {done.changed} changed)", soft_wrap=True)
-            _print_tactics(*tactic_diagnostics.export(tactic_diagnostics.from_run_dirs(run_dirs), out_dir, env[0]))
+            tactics = tactic_diagnostics.export(tactic_diagnostics.from_run_dirs(run_dirs), out_dir, env[0])
             path, rows = forward.export(forward.from_run_dirs(run_dirs), out_dir, env[0])
-            if rows:
-                out.print(f"{path}: {rows} rows of forward distance per evaluation episode", soft_wrap=True)
+        out.print(f"{done.path}: {done.rows} rows ({done.added} new, {done.changed} changed)", soft_wrap=True)
+        _print_tactics(*tactics)
+        if rows:
+            out.print(f"{path}: {rows} rows of forward distance per evaluation episode", soft_wrap=True)
         return
+    written = []  # (evaluations, runs file, tactics) per env, printed once every file is written
     with _user_errors():
         db = ResultsDB.open_existing(workspace)
         for name in env or sorted({r["env"] for r in db.runs()}):
             done = export(db, out_dir, name, include_unfinished=not finished_only)
-            out.print(
-                f"{done.path}: {done.rows} rows ({done.added} new, {done.changed} changed, "
-                f"{done.kept} kept from the file"
-                + (f", {done.dropped} of replaced runs dropped)" if done.dropped else ")"),
-                soft_wrap=True,
+            ran = export_runs(db, out_dir, name, include_unfinished=not finished_only)
+            written.append(
+                (done, ran, tactic_diagnostics.export(db, out_dir, name, include_unfinished=not finished_only))
             )
-            out.print(
-                f"{export_runs(db, out_dir, name, include_unfinished=not finished_only)}: what ran, where and for how long",
-                soft_wrap=True,
-            )
-            _print_tactics(*tactic_diagnostics.export(db, out_dir, name, include_unfinished=not finished_only))
+    for done, ran, tactics in written:
+        out.print(
+            f"{done.path}: {done.rows} rows ({done.added} new, {done.changed} changed, "
+            f"{done.kept} kept from the file"
+            + (f", {done.dropped} of replaced runs dropped)" if done.dropped else ")"),
+            soft_wrap=True,
+        )
+        out.print(f"{ran}: what ran, where and for how long", soft_wrap=True)
+        _print_tactics(*tactics)
 
 
 def _print_tactics(path: Path, rows: int) -> None:

@@ -149,3 +149,19 @@ def test_plot_from_a_folder_draws_and_tabulates_the_distances_beside_the_returns
     broken = CliRunner().invoke(app, ["plot", "--from", str(folder)])
     assert broken.exit_code == 0 and "no forward distances in it" in broken.stderr.replace("\n", "")
     assert (folder / "walk.png").is_file()
+
+
+def test_an_export_writes_every_file_before_it_prints(write_spec, tmp_path, monkeypatch):
+    """`bsn results export ... | head -1` closes the pipe after one line: no file may depend on the printing."""
+    import bsn_cli.main as cli
+
+    run = train(
+        write_spec(TINY, "tiny.yaml"), steps=200, run_dir=tmp_path / "r", threads=1, progress=False, log=lambda *_: None
+    )
+
+    def closed_pipe(*args, **kwargs):
+        raise BrokenPipeError
+
+    monkeypatch.setattr(cli.out, "print", closed_pipe)
+    CliRunner().invoke(app, ["results", "export", str(run.run_dir), "--env", "hop", "--out", str(tmp_path / "o")])
+    assert {p.name for p in (tmp_path / "o").iterdir()} >= {"hop_evaluations.csv", "hop_forward.csv"}
