@@ -374,10 +374,13 @@ def test_a_signal_inside_a_step_stops_between_steps_and_resumes_exactly(
 
         monkeypatch.setattr(update.EagerOptimizers, "critic_step", critic_step)
     previous = signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    # Python's own SIGINT handler, which a shell's background job (`pytest &`, nohup) starts without: SIGINT ignored
+    previous_int = signal.signal(signal.SIGINT, signal.default_int_handler)
     try:
         stopped = run_tiny(write_spec, tmp_path, "resumed")
     finally:
         signal.signal(signal.SIGTERM, previous)
+        signal.signal(signal.SIGINT, previous_int)
     assert sent and stopped.status == "interrupted" and stopped.step == 220
     monkeypatch.undo()
     resumed = resume(tmp_path / "resumed", progress=False, log=lambda *_: None)
