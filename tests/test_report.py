@@ -65,6 +65,15 @@ def test_comparison_table_at_the_final_step_and_over_the_last_20_percent():
     assert report(_curves()) == table(_curves()) + "\n" + text
 
 
+def test_a_comparison_of_named_rows_is_at_their_final_step_not_a_stopped_probes():
+    curves = _curves()
+    curves.steps["probe"], curves.returns["probe"] = curves.steps["sac"][:1], curves.returns["sac"][:, :1]
+    named = comparison_table(curves, "sac", ["bsac"]).splitlines()
+    assert named[0].startswith("| E against sac (2 seeds) | seeds | 100,000 steps: mean - sac [95% CI] |")
+    assert named[2] == comparison_table(_curves()).splitlines()[2]  # as if the probe were not there
+    assert "100,000 steps" not in comparison_table(curves).splitlines()[0]  # every row: the probe's last step
+
+
 def test_several_references_each_with_the_rows_it_names():
     curves = _curves()
     curves.steps["bsac-paper"], curves.returns["bsac-paper"] = curves.steps["sac"], curves.returns["sac"] + 1

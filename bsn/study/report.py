@@ -200,10 +200,13 @@ def comparison_table(curves: Curves, reference: str = REFERENCE, rows: list[str]
     step and over the last 20%: difference of means and probability of improvement (P(X > Y) over pairs
     of seeds, ties 1/2), each with a 95% bootstrap CI over the seeds of both. Empty when `reference`
     has no evaluations here or is alone."""
-    final, late_from = _final(curves)
     wanted = sorted(curves.steps) if rows is None else rows
     others = [a for a in wanted if a != reference and a in curves.steps and len(curves.steps[a])]
-    if not final or reference not in curves.steps or not len(curves.steps[reference]) or not others:
+    if reference not in curves.steps or not len(curves.steps[reference]) or not others:
+        return ""
+    # the last step the compared rows all reached: a run of another row that stopped early does not cut it
+    final, late_from = _final(replace(curves, steps={a: curves.steps[a] for a in [reference, *others]}))
+    if not final:
         return ""
 
     def values(algo: str) -> tuple[np.ndarray | None, np.ndarray | None]:
