@@ -150,9 +150,10 @@ def test_a_resumed_episode_trots_on_exactly():
 PUBLIC = ROOT / "examples" / "new_robot" / "public"
 
 
-@pytest.mark.parametrize("robot", ["go1", "spot"])
+@pytest.mark.parametrize("robot", ["go1", "spot", "dm_quadruped"])
 def test_public_quadrupeds_trot_in_place_at_zero_action(robot):
-    """Go1 (12.7 kg) and Spot (about 50 kg) from bare description files (make_bare_models.py makes them;
+    """Go1 (12.7 kg), Spot (about 50 kg) and dm_control's quadruped (107 kg, its legs' joints coupled by
+    tendons) from bare description files (make_bare_models.py makes them;
     skipped where it has not run): up and upright for the whole episode, every foot swinging."""
     model = PUBLIC / f"{robot}.xml"
     if not model.is_file():

@@ -1,7 +1,7 @@
 """Make the public quadrupeds of examples/new_robot/public as bare description files.
 
-    scripts/fetch_robot_models.sh        # downloads the playground wheel into third_party/wheels
-    .venv/bin/python examples/new_robot/public/make_bare_models.py [WHEEL]
+    scripts/fetch_robot_models.sh        # downloads the playground and dm_control wheels into third_party/wheels
+    .venv/bin/python examples/new_robot/public/make_bare_models.py
 
 MuJoCo Playground's wheel carries MJCFs of real robots (from MuJoCo Menagerie, BSD-3-Clause), without
 their meshes. Most robot description files a user brings have no actuators, no effort limits and no
@@ -11,11 +11,16 @@ joint's actuatorfrcrange, the solver settings tuned for MJX (one solver iteratio
 meshdir. Collision shapes, masses, inertias, joint ranges, damping and armature stay as they are.
 Written next to this script as go1.xml, spot.xml, berkeley_humanoid.xml and h1.xml (not committed:
 run this to make them).
+
+dm_control's suite quadruped (dm_quadruped.xml, Apache-2.0; about 107 kg, 16 hinges: yaw, pitch, knee
+and ankle per leg, each leg's pitch, knee and ankle tied by an equality on a tendon) is made bare the same
+way, after its task's scene is taken out: the visual <include>s (skybox, materials), the height-field
+terrain, the arena's walls, the ball, the target, the rangefinder sites, lights, cameras and materials.
+The coupling tendons and their equalities stay: they are the leg's mechanism, not its actuation.
 """
 
 from __future__ import annotations
 
-import sys
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
@@ -27,6 +32,7 @@ ROBOTS = {  # output name -> the MJCF inside the wheel (with collision geoms on 
     "berkeley_humanoid.xml": "mujoco_playground/_src/locomotion/berkeley_humanoid/xmls/berkeley_humanoid_mjx_feetonly.xml",
     "h1.xml": "mujoco_playground/_src/locomotion/h1/xmls/h1_mjx_feetonly.xml",
 }
+DM_CONTROL = {"dm_quadruped.xml": "dm_control/suite/quadruped.xml"}
 DROPPED_SECTIONS = ("actuator", "keyframe", "sensor")
 DROPPED_DEFAULTS = ("position", "motor", "general", "velocity", "intvelocity")
 
@@ -58,19 +64,45 @@ def bare(xml: bytes) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
+def without_scene(xml: bytes) -> bytes:
+    """A dm_control suite task's MJCF without what belongs to its task, not its robot: the visual
+    <include>s, the terrain height field, walls (class "wall"), other free bodies than the first (the
+    ball), the target and rangefinder sites, lights, cameras, textures and materials."""
+    root = ET.fromstring(xml)
+    free_bodies = 0
+    for parent in list(root.iter()):
+        for child in list(parent):
+            free = child.tag == "body" and child.find("freejoint") is not None
+            free_bodies += free
+            if (
+                (parent is root and child.tag in ("include", "visual"))
+                or child.tag in ("hfield", "texture", "material", "light", "camera")
+                or (child.tag == "geom" and (child.get("type") == "hfield" or child.get("class") == "wall"))
+                or (child.tag == "site" and (child.get("class") == "rangefinder" or child.get("name") == "target"))
+                or (free and free_bodies > 1)
+            ):
+                parent.remove(child)
+    for element in root.iter():
+        element.attrib.pop("material", None)
+    return ET.tostring(root)
+
+
+def _wheel(third_party: Path, pattern: str) -> Path:
+    found = sorted((third_party / "wheels").glob(pattern))
+    if not found:
+        raise SystemExit(f"no {pattern} in {third_party / 'wheels'}: run scripts/fetch_robot_models.sh first")
+    return found[-1]
+
+
 def main() -> None:
     out = Path(__file__).resolve().parent
-    if len(sys.argv) > 1:
-        wheel = Path(sys.argv[1])
-    else:
-        found = sorted((out.parents[2] / "third_party" / "wheels").glob("playground-*.whl"))
-        if not found:
-            raise SystemExit("no playground wheel in third_party/wheels: run scripts/fetch_robot_models.sh first")
-        wheel = found[-1]
-    with zipfile.ZipFile(wheel) as archive:
-        for name, member in ROBOTS.items():
-            (out / name).write_text(bare(archive.read(member)))
-            print(f"wrote {out / name} from {wheel.name}:{member}")
+    third_party = out.parents[2] / "third_party"
+    for pattern, robots, clean in (("playground-*.whl", ROBOTS, bytes), ("dm_control-*.whl", DM_CONTROL, without_scene)):
+        wheel = _wheel(third_party, pattern)
+        with zipfile.ZipFile(wheel) as archive:
+            for name, member in robots.items():
+                (out / name).write_text(bare(clean(archive.read(member))))
+                print(f"wrote {out / name} from {wheel.name}:{member}")
 
 
 if __name__ == "__main__":
