@@ -196,6 +196,6 @@ def draw_with_render(graph: StrategyGraph, model, out: Path, qpos: np.ndarray | 
     fig.tight_layout()
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out)
+    fig.savefig(out, bbox_inches="tight", pad_inches=0.15)  # tight_layout alone clipped the still's title
     plt.close(fig)
     return out
