@@ -14,9 +14,10 @@ run this to make them).
 
 dm_control's suite quadruped (dm_quadruped.xml, Apache-2.0; about 107 kg, 16 hinges: yaw, pitch, knee
 and ankle per leg, each leg's pitch, knee and ankle tied by an equality on a tendon) is made bare the same
-way, after its task's scene is taken out: the visual <include>s (skybox, materials), the height-field
-terrain, the arena's walls, the ball, the target, the rangefinder sites, lights, cameras and materials.
-The coupling tendons and their equalities stay: they are the leg's mechanism, not its actuation.
+way, after its task's scene is taken out (without_scene: includes, terrain, walls, the ball, sites,
+lights, cameras and materials; the floor stays). The tendons stay: the coupling ones with their
+equalities are the leg's mechanism; the lift and extend ones were the actuators' transmissions and now
+carry nothing.
 """
 
 from __future__ import annotations
@@ -65,26 +66,42 @@ def bare(xml: bytes) -> str:
 
 
 def without_scene(xml: bytes) -> bytes:
-    """A dm_control suite task's MJCF without what belongs to its task, not its robot: the visual
-    <include>s, the terrain height field, walls (class "wall"), other free bodies than the first (the
-    ball), the target and rangefinder sites, lights, cameras, textures and materials."""
+    """A dm_control suite task's MJCF without what belongs to its task, not its robot: the <include>s
+    (skybox, visual settings, materials) and <visual>, the terrain height field, walls (class "wall"),
+    props (free bodies without a hinge of their own: the ball), the world's sites (the target) and
+    the rangefinder sites, lights, cameras, textures and materials. The floor stays (its contact settings
+    are the robot's world), drawn without an edge (size 0), so bsn's scene does not add a second one.
+    Its <sensor>s still name removed sites: bare() then drops them."""
     root = ET.fromstring(xml)
-    free_bodies = 0
+    worldbody = root.find("worldbody")
     for parent in list(root.iter()):
         for child in list(parent):
-            free = child.tag == "body" and child.find("freejoint") is not None
-            free_bodies += free
             if (
                 (parent is root and child.tag in ("include", "visual"))
                 or child.tag in ("hfield", "texture", "material", "light", "camera")
                 or (child.tag == "geom" and (child.get("type") == "hfield" or child.get("class") == "wall"))
-                or (child.tag == "site" and (child.get("class") == "rangefinder" or child.get("name") == "target"))
-                or (free and free_bodies > 1)
+                or (child.tag == "site" and (parent is worldbody or child.get("class") == "rangefinder"))
+                or (parent is worldbody and _free(child) and not _hinged(child))
             ):
                 parent.remove(child)
+    robots = [body for body in worldbody if _free(body)]
+    if len(robots) != 1:
+        raise SystemExit(f"expected one free robot body in the scene, found {len(robots)}")
     for element in root.iter():
         element.attrib.pop("material", None)
+        if element.tag == "geom" and element.get("type") == "plane" and element in list(worldbody):
+            element.set("size", "0 0 " + element.get("size", "0 0 1").split()[2])
     return ET.tostring(root)
+
+
+def _free(body: ET.Element) -> bool:
+    return body.tag == "body" and (
+        body.find("freejoint") is not None or any(j.get("type") == "free" for j in body.findall("joint"))
+    )
+
+
+def _hinged(body: ET.Element) -> bool:
+    return any(j.get("type", "hinge") in ("hinge", "slide") for j in body.iter("joint"))
 
 
 def _wheel(third_party: Path, pattern: str) -> Path:
