@@ -89,8 +89,8 @@ def without_scene(xml: bytes) -> bytes:
         raise SystemExit(f"expected one free robot body in the scene, found {len(robots)}")
     for element in root.iter():
         element.attrib.pop("material", None)
-        if element.tag == "geom" and element.get("type") == "plane" and element in list(worldbody):
-            element.set("size", "0 0 " + element.get("size", "0 0 1").split()[2])
+    for floor in worldbody.findall("geom[@type='plane']"):
+        floor.set("size", "0 0 " + floor.get("size", "0 0 1").split()[2])
     return ET.tostring(root)
 
 
